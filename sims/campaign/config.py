@@ -6,7 +6,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 import numpy as np
 import pandas as pd
@@ -14,7 +14,12 @@ import pandas as pd
 from sims.campaign.tasks import TaskOutcome
 from sims.errors import SimsError
 
-__all__ = ["CampaignConfig", "CampaignError", "CampaignResult"]
+__all__ = ["ABSTRACTIONS", "EVALUATIONS", "CampaignConfig", "CampaignError", "CampaignResult"]
+
+#: The abstractions a campaign can learn in (:attr:`CampaignConfig.abstraction`).
+ABSTRACTIONS: Final = ("nihss", "clinical")
+#: How a campaign judges what it learned (:attr:`CampaignConfig.evaluate`), in the order they run.
+EVALUATIONS: Final = ("episodes", "trial")
 
 
 class CampaignError(SimsError):
@@ -62,6 +67,21 @@ class CampaignConfig:
         Write one ``.rrd`` recording per exploration episode.
     retries : int
         Extra attempts of a failed episode.
+    abstraction : {"nihss", "clinical"}
+        How blocks are rated while learning: ``"nihss"``, the NIHSS-like
+        :class:`sims.abstraction.Abstraction` (the default spec's); ``"clinical"``, issue 14's
+        :class:`sims.clinical.ClinicalAbstraction` (``A0`` = active / supported rest; default spec
+        ``sims/data/clinical_camdp.json``).
+    evaluate : tuple of {"episodes", "trial"}
+        How the learned policy is judged: ``"episodes"``, back in the simulator on its own reward
+        (every eta of the grid against the baselines, :mod:`sims.campaign.evaluate`); ``"trial"``, the
+        closed loop: a virtual trial on a held-out cohort, on the probe endpoint
+        (:mod:`sims.campaign.closed_loop`).
+    trial_patients, trial_sessions, trial_blocks : int
+        Size of the closed-loop trial: patients (>= 2), sessions per patient, blocks per session.
+    trial_seed : int or None
+        Seed of the trial (its cohort stream is ``trial_seed + COHORT_SEED_OFFSET``); ``None``: ``seed``.
+        It must give a stream disjoint from the campaign's and the shipped estimates' (checked).
     """
 
     episodes: int = 24
@@ -81,6 +101,12 @@ class CampaignConfig:
     spec: str | None = None
     record: bool = True
     retries: int = 1
+    abstraction: Literal["nihss", "clinical"] = "nihss"
+    evaluate: tuple[str, ...] = ("episodes",)
+    trial_patients: int = 12
+    trial_sessions: int = 3
+    trial_blocks: int = 12
+    trial_seed: int | None = None
 
     def __post_init__(self) -> None:
         def integer(name: str, low: int) -> None:
@@ -100,6 +126,11 @@ class CampaignConfig:
         integer("eval_patients", 2)
         integer("seed", 0)
         integer("retries", 0)
+        integer("trial_patients", 2)
+        integer("trial_sessions", 1)
+        integer("trial_blocks", 1)
+        if self.trial_seed is not None:
+            integer("trial_seed", 0)
         number("block_duration", 0.0, open_low=True)
         number("epsilon", 0.0, 1.0)
         number("spread", 0.0)
@@ -118,6 +149,15 @@ class CampaignConfig:
             raise CampaignError(f"exploration must be 'random' or 'epsilon', got {self.exploration!r}")
         if self.simulator not in ("mujoco", "model"):
             raise CampaignError(f"simulator must be 'mujoco' or 'model', got {self.simulator!r}")
+        if self.abstraction not in ABSTRACTIONS:
+            raise CampaignError(f"abstraction must be one of {', '.join(ABSTRACTIONS)}, got {self.abstraction!r}")
+        if isinstance(self.evaluate, str) or not self.evaluate:
+            raise CampaignError(f"evaluate: expected one or more of {', '.join(EVALUATIONS)}, got {self.evaluate!r}")
+        bad = [e for e in self.evaluate if e not in EVALUATIONS]
+        if bad or len(set(self.evaluate)) != len(self.evaluate):
+            what = f"unknown {', '.join(map(repr, bad))}" if bad else "a value given twice"
+            raise CampaignError(f"evaluate: {what} (expected one or more of {', '.join(EVALUATIONS)})")
+        object.__setattr__(self, "evaluate", tuple(e for e in EVALUATIONS if e in self.evaluate))
         etas = tuple(sorted({float(e) for e in (*self.etas, self.eta_learned)}))
         if min(etas) < 0:
             raise CampaignError(f"etas must be >= 0, got {etas}")
@@ -144,6 +184,8 @@ class CampaignResult:
     estimate_path : Path
     report : dict
         The summary (see :func:`sims.campaign.report.write_campaign_report`).
+    trial : dict or None
+        The closed-loop trial's summary (``evaluate`` holds ``"trial"``), as in ``campaign.json``.
     """
 
     directory: Path
@@ -152,6 +194,7 @@ class CampaignResult:
     transitions: pd.DataFrame
     estimate_path: Path
     report: dict[str, Any]
+    trial: dict[str, Any] | None = None
 
     @property
     def failed(self) -> list[TaskOutcome]:

@@ -163,8 +163,8 @@ def write_campaign_report(
     *,
     config: Any,
     solved: list[dict[str, Any]],
-    returns: Mapping[str, list[dict[str, float] | None]],
-    baselines: list[str],
+    evaluation: Any,
+    trial: Mapping[str, Any] | None,
     factorization: Mapping[str, Any],
     n_transitions: int,
     outcomes: Sequence[TaskOutcome],
@@ -172,56 +172,78 @@ def write_campaign_report(
     timings: Mapping[str, float],
     model_labels: Mapping[str, Sequence[str]],
 ) -> dict[str, Any]:
-    """Compute the statistics and write ``campaign.json``, ``summary.md``, ``values.png``, ``tradeoff.png``."""
+    """Compute the statistics and write ``campaign.json``, ``summary.md`` and (with episodes) the plots.
+
+    Parameters
+    ----------
+    evaluation : sims.campaign.evaluate.EpisodeEvaluation or None
+        The episode evaluation (``None`` when ``evaluate`` has no ``"episodes"``).
+    trial : mapping or None
+        The closed-loop trial's summary (:func:`sims.campaign.closed_loop.run_closed_loop`).
+    """
     learned = next(s for s in solved if s["eta"] == config.eta_learned)
-    stats = {"learned": _policy_stats(returns[learned["key"]])}
-    for b in baselines:
-        stats[b] = _policy_stats(returns[b])
-    comparisons = {b: _paired(returns[learned["key"]], returns[b]) for b in baselines}
-    tradeoff = []
-    for s in solved:
-        st = _policy_stats(returns[s["key"]])
-        tradeoff.append(
-            {
-                "eta": s["eta"],
-                "eta_abs": s["eta_abs"],
-                "outcome": s["outcome"],
-                "model_switches_a0": s["model_switches_a0"],
-                "model_value": s["model_value"],
-                "sim_return_mean": st["return_mean"],
-                "sim_return_ci": st["return_ci"],
-                "sim_a0_switches_per_episode": st["a0_switches_per_episode"],
-                "pi0": s["pi0"],
-                "pi1": s["pi1"],
-            }
-        )
     failed = [o for o in outcomes if o.status == "failed"]
     counts = {s: sum(o.status == s for o in outcomes) for s in ("ok", "skipped", "failed")}
-    report = {
+    report: dict[str, Any] = {
         "config": config.as_dict(),
-        "interval": f"two-sided Student-t, {LEVEL:.0%}, over the evaluation cohort (paired for differences)",
+        "interval": f"two-sided Student-t, {LEVEL:.0%}, over the "
+        f"{'evaluation cohort' if evaluation is not None else 'trial cohort'} (paired for differences)",
         "n_transitions": n_transitions,
         "factorization": dict(factorization),
-        "learned": {"eta": learned["eta"], "pi0": learned["pi0"], "pi1": learned["pi1"]},
+        "learned": {"eta": learned["eta"], "pi0": learned["pi0"], "pi1": learned["pi1"], "key": learned["key"]},
         "labels": {k: list(v) for k, v in model_labels.items()},
-        "policies": stats,
-        "comparisons": comparisons,
-        "tradeoff": tradeoff,
+    }
+    tradeoff = []
+    if evaluation is not None:
+        returns, baselines = evaluation.returns, evaluation.baselines
+        stats = {"learned": _policy_stats(returns[learned["key"]])}
+        for b in baselines:
+            stats[b] = _policy_stats(returns[b])
+        report["policies"] = stats
+        report["comparisons"] = {b: _paired(returns[learned["key"]], returns[b]) for b in baselines}
+        for s in solved:
+            st = _policy_stats(returns[s["key"]])
+            tradeoff.append(
+                {
+                    "eta": s["eta"],
+                    "eta_abs": s["eta_abs"],
+                    "outcome": s["outcome"],
+                    "model_switches_a0": s["model_switches_a0"],
+                    "model_value": s["model_value"],
+                    "sim_return_mean": st["return_mean"],
+                    "sim_return_ci": st["return_ci"],
+                    "sim_a0_switches_per_episode": st["a0_switches_per_episode"],
+                    "pi0": s["pi0"],
+                    "pi1": s["pi1"],
+                }
+            )
+    else:
+        tradeoff = [{k: s[k] for k in ("eta", "eta_abs", "outcome", "model_switches_a0", "model_value", "pi0", "pi1")}
+                    for s in solved]  # fmt: skip
+    report["tradeoff"] = tradeoff
+    if trial is not None:
+        report["trial"] = dict(trial)
+    report |= {
         "tasks": counts,
         "failures": [{"key": o.key, "attempts": o.attempts, "error": o.error} for o in failed],
         "ended_early": list(ended_early),
         "timings_s": dict(timings),
     }
-    report["plots"] = _plots(out, list(stats), stats, tradeoff)
+    report["plots"] = _plots(out, list(report["policies"]), report["policies"], tradeoff) if evaluation else []
     atomic_write_json(out / "campaign.json", json.loads(json.dumps(report, default=float)))
 
+    judged = []
+    if evaluation is not None:
+        judged.append(f"evaluation cohort: {config.eval_patients} patients (independent draw), same patients and "
+                      "seeds for every policy")  # fmt: skip
+    if trial is not None:
+        judged.append(f"held-out trial: {trial['config']['patients']} patients, on recovery")
     lines = [
         "# Campaign summary",
         "",
         f"{config.episodes} exploration episodes ({config.exploration}) x {config.blocks} blocks of "
-        f"{config.block_duration:g} s, simulator `{config.simulator}`, seed {config.seed}: "
-        f"{n_transitions} transitions. Evaluation cohort: {config.eval_patients} patients (independent draw), "
-        f"same patients and seeds for every policy. Intervals: {report['interval']}.",
+        f"{config.block_duration:g} s, simulator `{config.simulator}`, abstraction `{config.abstraction}`, seed "
+        f"{config.seed}: {n_transitions} transitions. Judged by: {'; '.join(judged)}. Intervals: {report['interval']}.",
         "",
         "## Factorization test (Definition 1) on the exploration data",
         "",
@@ -229,7 +251,38 @@ def write_campaign_report(
         "| --- | ---: | ---: | ---: | --- |",
     ]
     lines += factorization_lines(factorization)
+    if evaluation is not None:
+        lines += _episode_lines(learned, report["policies"], report["comparisons"], tradeoff)
+    else:
+        lines += ["", f"Learned policy: Revised PI for the patient, relative eta = {learned['eta']:g} "
+                  f"({learned['outcome']}, value {learned['model_value']:.3f} on the estimate)."]  # fmt: skip
+    if trial is not None:
+        from sims.campaign.closed_loop import trial_lines
+
+        lines += ["", *trial_lines(trial)]
     lines += [
+        "",
+        f"Tasks: {counts['ok']} run, {counts['skipped']} resumed (already finished), {counts['failed']} failed.",
+    ]
+    for o in failed:
+        lines.append(f"- failed: `{o.key}` after {o.attempts} attempt(s): {o.error}")
+    if ended_early:
+        lines.append(f"Exploration episodes ended early (too many diverged blocks): {', '.join(ended_early)}.")
+    plots = "`values.png`, `tradeoff.png`, " if evaluation is not None else ""
+    lines += ["", f"Plots: {plots}`estimate/` (estimated factors, coverage, factored vs joint)"
+              + (", `trial/` (recovery curves, comparisons)." if trial is not None else ".")]  # fmt: skip
+    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
+    return report
+
+
+def _episode_lines(
+    learned: Mapping[str, Any],
+    stats: Mapping[str, Any],
+    comparisons: Mapping[str, Any],
+    tradeoff: Sequence[Mapping[str, Any]],
+) -> list[str]:
+    """The summary's tables of the episode evaluation (policies, paired differences, eta trade-off)."""
+    lines = [
         "",
         f"## Policies in the simulator (learned: Revised PI for the patient, relative eta = {learned['eta']:g})",
         "",
@@ -256,14 +309,4 @@ def write_campaign_report(
             f"| {r['eta']:g} | {r['outcome']} | {r['model_switches_a0']} | {r['model_value']:.3f} | "
             f"{_fmt(r['sim_return_mean'], *r['sim_return_ci'])} | {r['sim_a0_switches_per_episode']:.2f} |"
         )
-    lines += [
-        "",
-        f"Tasks: {counts['ok']} run, {counts['skipped']} resumed (already finished), {counts['failed']} failed.",
-    ]
-    for o in failed:
-        lines.append(f"- failed: `{o.key}` after {o.attempts} attempt(s): {o.error}")
-    if ended_early:
-        lines.append(f"Exploration episodes ended early (too many diverged blocks): {', '.join(ended_early)}.")
-    lines += ["", "Plots: `values.png`, `tradeoff.png`, `estimate/` (estimated factors, coverage, factored vs joint)."]
-    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
-    return report
+    return lines

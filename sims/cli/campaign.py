@@ -5,10 +5,14 @@ Example::
     camdp campaign --episodes 24 --blocks 10 --out runs/campaign --workers 2
     camdp campaign --episodes 24 --out runs/campaign --scheduler tcp://127.0.0.1:8786
     camdp campaign --episodes 24 --out runs/campaign --resume      # after an interruption
+    camdp campaign --episodes 36 --abstraction clinical --evaluate episodes trial --trial-patients 12 \
+        --out runs/closed_loop --workers 2                             # the closed loop (one line)
 
 Runs on a local process pool (``--workers K``, default 1) or a Dask cluster (``--scheduler``,
 through ``distributed.Client(address).get_executor(pure=False)``). Writes ``summary.md``,
-``campaign.json``, plots, ``estimate/`` and one recording per exploration episode to ``--out``.
+``campaign.json``, plots, ``estimate/`` and one recording per exploration episode to ``--out``; with
+``--evaluate trial``, ``trial/`` (the held-out virtual trial of the learned policy,
+:mod:`sims.campaign.closed_loop`).
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import ExitStack
 from pathlib import Path
 
-from sims.campaign.config import CampaignConfig
+from sims.campaign.config import ABSTRACTIONS, EVALUATIONS, CampaignConfig
 from sims.campaign.runner import run_campaign
 from sims.cli.options import (
     MAX_BLOCK_DURATION,
@@ -107,6 +111,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=CampaignConfig.simulator,
         help="mujoco (the real low layer) or model (sample the spec's own CaMDP: fast, known truth)",
     )
+    parser.add_argument(
+        "--abstraction",
+        choices=ABSTRACTIONS,
+        default=CampaignConfig.abstraction,
+        help="how blocks are rated while learning: nihss (the default spec's NIHSS-like ratings) or clinical "
+        "(issue 14's clinical abstraction, patient actions active/rest; default spec sims/data/clinical_camdp.json)",
+    )
+    parser.add_argument(
+        "--evaluate",
+        choices=EVALUATIONS,
+        nargs="+",
+        default=list(CampaignConfig.evaluate),
+        help="judge the learned policy by episodes in the simulator on its own reward, and/or by a held-out "
+        "virtual trial on the probe endpoint (the closed loop)",
+    )
+    parser.add_argument(
+        "--trial-patients", type=positive_int, default=CampaignConfig.trial_patients, help="trial cohort size (>= 2)"
+    )
+    parser.add_argument(
+        "--trial-sessions", type=positive_int, default=CampaignConfig.trial_sessions, help="trial sessions per patient"
+    )
+    parser.add_argument(
+        "--trial-blocks", type=positive_int, default=CampaignConfig.trial_blocks, help="trial blocks per session"
+    )
+    parser.add_argument(
+        "--trial-seed",
+        type=non_negative_int,
+        default=CampaignConfig.trial_seed,
+        help="seed of the held-out trial (default: --seed; its stream is checked to be disjoint from every estimate's)",
+    )
+    parser.add_argument(
+        "--trial-batch",
+        type=positive_int,
+        default=1,
+        metavar="G",
+        help="trial courses per task, run in lockstep with batched blocks (same results; keep it on --resume)",
+    )
     parser.add_argument("--no-record", action="store_true", help="do not write per-episode recordings")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     parser.add_argument("--no-compare", action="store_true", help="skip the factored-vs-joint study of the estimate")
@@ -154,6 +195,12 @@ def run(args: argparse.Namespace) -> int:
         simulator=args.simulator,
         spec=str(Path(args.spec).resolve()) if args.spec else None,
         record=not args.no_record,
+        abstraction=args.abstraction,
+        evaluate=tuple(args.evaluate),
+        trial_patients=args.trial_patients,
+        trial_sessions=args.trial_sessions,
+        trial_blocks=args.trial_blocks,
+        trial_seed=args.trial_seed,
     )
 
     def event(msg: str) -> None:
@@ -169,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             on_event=event,
             compare=not args.no_compare,
+            trial_batch=args.trial_batch,
         )
     print((Path(args.out) / "summary.md").read_text(encoding="utf-8"))
     return 1 if result.failed else 0

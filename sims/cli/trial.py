@@ -6,10 +6,13 @@ Example::
         none random fixed:assist_as_needed,active sims/data/default_policy.json      # (one line)
     camdp trial ... --out runs/trial --scheduler tcp://127.0.0.1:8786
     camdp trial ... --out runs/trial --resume        # after an interruption
+    camdp trial ... --out runs/trial --batch 8       # 8 courses per task, their blocks batched
 
 Policies: a CaMDP policy JSON file, ``fixed:CONTROLLER,STRATEGY``, ``random``, ``none`` (probes
 only) or ``heuristic`` (the clinician heuristic). Writes ``trial.json``, ``summary.md``, figures and
-``trial.rrd`` to ``--out`` and prints the summary.
+``trial.rrd`` to ``--out`` and prints the summary. ``--batch G`` runs ``G`` courses per task in lockstep,
+their blocks stepped together by ``low_layer.run_blocks`` (:func:`sims.trial.course.run_course_group`):
+the same ``trial.json`` as without it; a resumed trial must use the same ``G``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from sims.cli.campaign import make_executor
+from sims.cli.options import positive_int
 from sims.trial.config import HOURS_BETWEEN_SESSIONS, REST_BETWEEN_BLOCKS, SESSION_PRACTICE, TrialConfig
 from sims.trial.runner import run_trial
 
@@ -45,6 +49,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     engine.add_argument("--workers", type=int, default=1, metavar="K", help="local worker processes")
     engine.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="address of a Dask scheduler")
     parser.add_argument("--resume", action="store_true", help="continue the trial in DIR, skipping finished courses")
+    parser.add_argument(
+        "--batch",
+        type=positive_int,
+        default=1,
+        metavar="G",
+        help="courses per task, run in lockstep with batched blocks (low_layer.run_blocks); same results; "
+        "keep the same G on --resume",
+    )
     parser.add_argument(
         "--session-practice", type=float, default=SESSION_PRACTICE, help="seconds of practice a session stands for"
     )
@@ -85,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
             record=not args.no_record,
             plots=not args.no_plots,
             on_event=event,
+            batch=args.batch,
         )
     print((Path(args.out) / "summary.md").read_text(encoding="utf-8"))
     return 1 if result.failed else 0
