@@ -17,14 +17,14 @@ import time
 
 from low_layer import run_block
 from low_layer.patient import PATIENTS
-from low_layer.patient.recovery import (
+from low_layer.patient.recovery.dose import practice_from_block
+from low_layer.patient.recovery.dynamics import (
     apply_recovery,
     between_sessions,
     initial_recovery_state,
     recovery_step,
 )
-from low_layer.patient.recovery_dose import practice_from_block
-from low_layer.patient.recovery_params import RecoveryParams
+from low_layer.patient.recovery.params import RecoveryParams
 from low_layer.probe import run_probe, supported_rest
 
 

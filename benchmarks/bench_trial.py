@@ -43,9 +43,9 @@ from low_layer.arm import ArmExo
 from low_layer.block import block_physics
 from low_layer.exercise import DEFAULT_EXERCISE
 from low_layer.patient import PATIENTS
-from low_layer.patient.recovery import apply_recovery, initial_recovery_state, recovery_step
-from low_layer.patient.recovery_dose import practice_from_block
-from low_layer.patient.recovery_params import RecoveryParams
+from low_layer.patient.recovery.dose import practice_from_block
+from low_layer.patient.recovery.dynamics import apply_recovery, initial_recovery_state, recovery_step
+from low_layer.patient.recovery.params import RecoveryParams
 from sims.trial import TrialConfig, run_trial
 
 T = TypeVar("T")

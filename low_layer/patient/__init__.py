@@ -12,9 +12,9 @@ One module per effect, composed by :class:`Patient` (:mod:`.generator`):
 ``noise``           signal-dependent coloured motor noise (Harris & Wolpert 1998)
 ``strategies``      the patient agent's actions :data:`STRATEGIES` (active, passive, ...)
 ``generator``       :class:`Patient`, :class:`PatientTorque`, :class:`PatientState`
-``recovery``        use-dependent recovery across blocks and sessions (state and dynamics)
-``recovery_params`` the recovery parameters and a cohort's spread of them
-``recovery_dose``   the practice dose a block gives (what the recovery model learns from)
+``recovery``        subpackage: use-dependent recovery across blocks and sessions (``recovery.dynamics``),
+                    its parameters and a cohort's spread (``recovery.params``), the practice dose a
+                    block gives (``recovery.dose``)
 ==================  ==========================================================================
 
 Joint order ``(shoulder, elbow)``, angles in rad (shoulder flexion from hanging, elbow flexion from

@@ -12,7 +12,7 @@ What the old abstraction got wrong and what replaces it:
   in the *shared* factor, so both agents' policies see it.
 - **Participation is the patient's own contribution**: the patient's share of the positive
   mechanical work on the joints times the movement made along the reference
-  (:func:`low_layer.patient.recovery_dose.practice_from_block`), not the motor-torque share (which
+  (:func:`low_layer.patient.recovery.dose.practice_from_block`), not the motor-torque share (which
   counts the exo holding up its own links).
 - **Assistance level is the robot's state** (mean of ``trace.assistance``).
 - **Fatigue is shared**, not patient-only: the fatigue a block adds depends on the controller as
@@ -281,7 +281,7 @@ class ClinicalAbstraction:
             ``share``, ``progress``, ``error`` (RMS tracking error, rad), ``assistance`` (mean
             level), ``effort_level`` (slacking effort at the end) and ``impairment`` (class).
         """
-        from low_layer.patient.recovery_dose import practice_from_block
+        from low_layer.patient.recovery.dose import practice_from_block
 
         dose = practice_from_block(result)
         share = float(np.mean(dose.share))

@@ -11,7 +11,7 @@ about 1000 movements (Lo et al. 2010, NEJM 362:1772: 36 one-hour sessions of ~10
 default :data:`SESSION_PRACTICE` of 2048 s is that many reaches of the default exercise (one reach
 per 2 s), spread over the session's blocks: each simulated block of ``block_duration`` s is the dose
 of ``SESSION_PRACTICE / blocks`` s of the same practice (``represents`` of
-:func:`low_layer.patient.recovery_dose.practice_from_block`). Between blocks the arm rests supported
+:func:`low_layer.patient.recovery.dose.practice_from_block`). Between blocks the arm rests supported
 for :data:`REST_BETWEEN_BLOCKS` s (a 1 min pause between sets); sessions are a day apart.
 """
 

@@ -14,14 +14,14 @@ A course, for patient ``k`` under policy ``p``:
   ``rest_between_blocks`` s (:func:`low_layer.probe.supported_rest`: the exo holds the arm, the
   patient relaxes, fatigue recovers by the 3CC-r closed form); in each slot the policy's action:
   a block (:func:`low_layer.run_block`) or a supported rest of ``block_duration`` s;
-- after each block, the practice dose (:func:`~low_layer.patient.recovery_dose.practice_from_block`,
+- after each block, the practice dose (:func:`~low_layer.patient.recovery.dose.practice_from_block`,
   each block standing for ``session_practice / blocks`` s of the same practice), the recovery step
-  (:func:`~low_layer.patient.recovery.recovery_step`) and the next block's patient parameters
-  (:func:`~low_layer.patient.recovery.apply_recovery`); a diverged block (a simulation failure)
+  (:func:`~low_layer.patient.recovery.dynamics.recovery_step`) and the next block's patient parameters
+  (:func:`~low_layer.patient.recovery.dynamics.apply_recovery`); a diverged block (a simulation failure)
   gives no dose and the next block starts from the state before it, as in the episode;
 - at the end of every session the probe again (fatigue of the session carried in); then
   ``hours_between_sessions`` h: fatigue recovers fully (:func:`low_layer.rest`, closed form),
-  retention applies (:func:`~low_layer.patient.recovery.between_sessions`), and the patient
+  retention applies (:func:`~low_layer.patient.recovery.dynamics.between_sessions`), and the patient
   arrives at the next session with the arm at rest at home (slacking effort and the controllers'
   learned assistance carry over);
 - after the last session and one more interval, the **post-course probe** (rested: the trial's
@@ -67,7 +67,7 @@ class CourseTask:
     index : int
         Patient index ``k`` in the cohort.
     patient : low_layer.patient.PatientParams
-    recovery : low_layer.patient.recovery_params.RecoveryParams
+    recovery : low_layer.patient.recovery.params.RecoveryParams
     """
 
     config: TrialConfig
@@ -183,8 +183,13 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         (seconds in blocks, rests, probes, dose and recovery), ``seconds``, ``cpu_seconds``.
     """
     from low_layer import BlockJob, LowLevelState, rest
-    from low_layer.patient.recovery import apply_recovery, between_sessions, initial_recovery_state, recovery_step
-    from low_layer.patient.recovery_dose import practice_from_block
+    from low_layer.patient.recovery.dose import practice_from_block
+    from low_layer.patient.recovery.dynamics import (
+        apply_recovery,
+        between_sessions,
+        initial_recovery_state,
+        recovery_step,
+    )
     from low_layer.probe import run_probe, supported_rest
 
     t_start, c_start = time.perf_counter(), time.process_time()

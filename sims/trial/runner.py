@@ -1,7 +1,7 @@
 """Running a virtual trial: one executor task per (patient, policy) course, resumable, then the report.
 
 :func:`run_trial` draws the cohort (:func:`sims.campaign.episode.cohort`, on the trial's own seed
-stream, and :func:`low_layer.patient.recovery_params.sample_recovery_params` per patient), makes one
+stream, and :func:`low_layer.patient.recovery.params.sample_recovery_params` per patient), makes one
 :class:`~sims.campaign.tasks.Task` per course (:func:`sims.trial.course.run_course`), runs them on
 any :class:`concurrent.futures.Executor` (a process pool or a Dask ``ClientExecutor``) through
 :func:`sims.campaign.tasks.run_tasks` (retry, progress bar, one atomically written result file per
@@ -44,11 +44,11 @@ def trial_cohort(config: TrialConfig) -> list[tuple[Any, Any]]:
 
     Patient ``k`` depends only on ``(seed, k)`` (not on the cohort size or the policies): body and
     impairment from :func:`sims.campaign.episode.cohort` on ``config.cohort_seed``, recovery
-    parameters from :func:`low_layer.patient.recovery_params.sample_recovery_params` with the generator
+    parameters from :func:`low_layer.patient.recovery.params.sample_recovery_params` with the generator
     ``default_rng([cohort_seed, k, 1])`` (its documented default spread; every patient follows
     proportional recovery).
     """
-    from low_layer.patient.recovery_params import sample_recovery_params
+    from low_layer.patient.recovery.params import sample_recovery_params
     from sims.campaign.episode import cohort
 
     people = cohort(config.patients, seed=config.cohort_seed, presets=config.presets, spread=config.spread)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from low_layer.patient import PATIENTS
-from low_layer.patient.recovery import (
+from low_layer.patient.recovery.dose import PracticeDose
+from low_layer.patient.recovery.dynamics import (
     HEALTHY_NOISE_CV,
     RecoveryState,
     apply_recovery,
@@ -18,8 +19,7 @@ from low_layer.patient.recovery import (
     learning_signal,
     recovery_step,
 )
-from low_layer.patient.recovery_dose import PracticeDose
-from low_layer.patient.recovery_params import RecoveryError, RecoveryParams, sample_recovery_params
+from low_layer.patient.recovery.params import RecoveryError, RecoveryParams, sample_recovery_params
 
 P = RecoveryParams()
 

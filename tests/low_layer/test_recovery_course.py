@@ -14,15 +14,15 @@ import numpy as np
 
 from low_layer import LowLevelState, rest, run_block
 from low_layer.patient import PATIENTS, PatientParams, sample_cohort
-from low_layer.patient.recovery import (
+from low_layer.patient.recovery.dose import PracticeDose, practice_from_block
+from low_layer.patient.recovery.dynamics import (
     RecoveryState,
     apply_recovery,
     between_sessions,
     initial_recovery_state,
     recovery_step,
 )
-from low_layer.patient.recovery_dose import PracticeDose, practice_from_block
-from low_layer.patient.recovery_params import RecoveryParams, sample_recovery_params
+from low_layer.patient.recovery.params import RecoveryParams, sample_recovery_params
 from low_layer.probe import run_probe, supported_rest
 
 BASE = PATIENTS["moderate"]

@@ -9,8 +9,8 @@ import pytest
 
 from low_layer import run_block
 from low_layer.exercise import DEFAULT_EXERCISE
-from low_layer.patient.recovery_dose import block_signals, practice_from_block
-from low_layer.patient.recovery_params import RecoveryError
+from low_layer.patient.recovery.dose import block_signals, practice_from_block
+from low_layer.patient.recovery.params import RecoveryError
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ def _classes() -> list[tuple[type, type]]:
     from low_layer.outcomes.smoothness import SmoothnessError
     from low_layer.patient.generator import PatientError
     from low_layer.patient.params import PatientParamsError
-    from low_layer.patient.recovery_params import RecoveryError
+    from low_layer.patient.recovery.params import RecoveryError
     from low_layer.patient.strategies import StrategyError
     from low_layer.probe import ProbeError
     from low_layer.results import BlockError

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from low_layer import run_block
-from low_layer.patient.recovery import learning_signal
-from low_layer.patient.recovery_dose import practice_from_block
-from low_layer.patient.recovery_params import RecoveryParams
+from low_layer.patient.recovery.dose import practice_from_block
+from low_layer.patient.recovery.dynamics import learning_signal
+from low_layer.patient.recovery.params import RecoveryParams
 from sims.clinical import (
     ClinicalAbstraction,
     ClinicalAbstractionError,

@@ -72,7 +72,7 @@ def test_shipped_clinical_spec_and_policies_fit_together():
 
 def test_a_trial_course_rates_rests_and_blocks_with_the_clinical_abstraction():
     from low_layer import PATIENTS
-    from low_layer.patient.recovery_params import RecoveryParams
+    from low_layer.patient.recovery.params import RecoveryParams
     from sims.clinical import impairment_from_fm
     from sims.trial.config import TrialConfig
     from sims.trial.course import CourseTask, run_course

@@ -1,4 +1,4 @@
-"""What a block made the patient do: the practice dose that drives recovery (:mod:`.recovery`).
+"""What a block made the patient do: the practice dose that drives recovery (:mod:`.dynamics`).
 
 :func:`practice_from_block` reads a :class:`~low_layer.results.BlockResult` through one small
 function, :func:`block_signals` (the only place that knows the result's field names), and returns a
@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .recovery_params import RecoveryError
+from .params import RecoveryError
 
 if TYPE_CHECKING:
-    from ..results import BlockResult
+    from ...results import BlockResult
 
 __all__ = ["BlockSignals", "PracticeDose", "block_signals", "practice_from_block"]
 

@@ -1,7 +1,7 @@
 """The recovery model's parameters (:class:`RecoveryParams`) and a cohort's spread of them.
 
 Values and sources in ``low_layer/patient/README.md``, section "Recovery"; the dynamics they drive
-are in :mod:`low_layer.patient.recovery`. Seeded only through the ``rng`` argument of
+are in :mod:`low_layer.patient.recovery.dynamics`. Seeded only through the ``rng`` argument of
 :func:`sample_recovery_params`.
 """
 

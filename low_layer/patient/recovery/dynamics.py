@@ -12,7 +12,7 @@ a labile (fast) part ``x_f`` and a consolidated (slow) part ``x_s``, ``x = x_f +
 factor the next block uses is ``s_j = s0_j + (1 - s0_j) x_j``.
 
 One block of practice (:func:`recovery_step`) with ``n_j`` effective repetitions (the dose,
-:class:`~low_layer.patient.recovery_dose.PracticeDose`) and learning signal ``g_j`` grows both parts
+:class:`~low_layer.patient.recovery.dose.PracticeDose`) and learning signal ``g_j`` grows both parts
 toward the patient's residual capacity ``c``::
 
     g_j     = share_j * progress_j * phi(e_j) * (1 - MF_j)^k             (what the block made the patient do)
@@ -32,7 +32,7 @@ update is a contraction toward ``c``.
 
 Everything is pure and cheap (tens of microseconds per call, ``benchmarks/bench_recovery.py``),
 deterministic, and seeded only where a cohort is sampled
-(:func:`low_layer.patient.recovery_params.sample_recovery_params`, with :class:`RecoveryParams`).
+(:func:`low_layer.patient.recovery.params.sample_recovery_params`, with :class:`RecoveryParams`).
 """
 
 from __future__ import annotations
@@ -40,16 +40,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Final
+from typing import Final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .params import PatientParams
-from .recovery_params import RecoveryError, RecoveryParams, checked_number
-
-if TYPE_CHECKING:
-    from .recovery_dose import PracticeDose
+from ..params import PatientParams
+from .dose import PracticeDose
+from .params import RecoveryError, RecoveryParams, checked_number
 
 __all__ = [
     "HEALTHY_NOISE_CV",
@@ -193,7 +191,7 @@ def recovery_step(state: RecoveryState, dose: PracticeDose, params: RecoveryPara
     ----------
     state : RecoveryState
     dose : PracticeDose
-        What the block made the patient do (:func:`~low_layer.patient.recovery_dose.practice_from_block`).
+        What the block made the patient do (:func:`~low_layer.patient.recovery.dose.practice_from_block`).
     params : RecoveryParams
 
     Returns
@@ -203,8 +201,6 @@ def recovery_step(state: RecoveryState, dose: PracticeDose, params: RecoveryPara
         between the labile and the consolidated part. A state already at or above ``c`` (after a
         change of parameters) does not move.
     """
-    from .recovery_dose import PracticeDose  # local: recovery_dose imports this module
-
     if not isinstance(state, RecoveryState):
         raise RecoveryError(f"state: expected RecoveryState, got {type(state).__name__}")
     if not isinstance(dose, PracticeDose):
