@@ -14,7 +14,7 @@ resuming requires the same configuration.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor, ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -58,7 +58,8 @@ def trial_cohort(config: TrialConfig) -> list[tuple[Any, Any]]:
     ]
 
 
-def _policies(config: TrialConfig) -> dict[str, TrialPolicy]:
+def _policies(config: TrialConfig, given: Mapping[str, TrialPolicy] | None = None) -> dict[str, TrialPolicy]:
+    """Every policy of the config: parsed from its name, or taken from ``given`` (by name)."""
     from sims.episode.setup import default_spec_path
 
     spec = load_camdp(config.spec or default_spec_path())
@@ -74,12 +75,14 @@ def _policies(config: TrialConfig) -> dict[str, TrialPolicy]:
         if key in keys:
             raise TrialError(f"policies {keys[key]!r} and {name!r} map to the same key {key!r}")
         keys[key] = name
-        out[name] = parse_policy(name, spec)
+        out[name] = given[name] if given is not None and name in given else parse_policy(name, spec)
     return out
 
 
-def make_tasks(config: TrialConfig, batch: int = 1) -> list[Task]:
+def make_tasks(config: TrialConfig, batch: int = 1, policies: Mapping[str, TrialPolicy] | None = None) -> list[Task]:
     """One task per (patient, policy) course, patient-major (so that early results are paired).
+
+    ``policies`` gives the policy of some names of ``config.policies`` directly (see :func:`run_trial`).
 
     With ``batch > 1``, one task per ``batch`` consecutive courses, run in lockstep
     (:func:`~sims.trial.course.run_course_group`: their blocks go to ``low_layer.run_blocks`` together),
@@ -87,10 +90,10 @@ def make_tasks(config: TrialConfig, batch: int = 1) -> list[Task]:
     """
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise TrialError(f"batch: must be an int >= 1, got {batch!r}")
-    policies = _policies(config)
+    chosen = _policies(config, policies)
     tasks = []
     for k, (patient, recovery) in enumerate(trial_cohort(config)):
-        for name, policy in policies.items():
+        for name, policy in chosen.items():
             tasks.append(Task(course_key(name, k), run_course, CourseTask(config, name, policy, k, patient, recovery)))
     if batch == 1:
         return tasks
@@ -127,7 +130,8 @@ class TrialResult:
     directory : Path
     config : TrialConfig
     outcomes : list of TaskOutcome
-        One per course: ``ok``, ``skipped`` (finished in an earlier run) or ``failed``.
+        One per course: ``ok``, ``skipped`` (finished in an earlier run) or ``failed`` (with
+        ``batch > 1``, each course of a group has the group's outcome, keyed by the course).
     courses : dict of str to list of (dict or None)
         Per policy, the course results in patient order (None for a course that failed).
     report : dict
@@ -148,7 +152,7 @@ class TrialResult:
         return [o for o in self.outcomes if o.status == "failed"]
 
 
-def _check_manifest(store: ResultStore, config: TrialConfig, resume: bool) -> None:
+def _check_manifest(store: ResultStore, config: TrialConfig, resume: bool, batch: int) -> None:
     existing = store.manifest.get("trial_config")
     if existing is None:
         if store.manifest["tasks"] and not resume:
@@ -160,6 +164,12 @@ def _check_manifest(store: ResultStore, config: TrialConfig, resume: bool) -> No
     diff = sorted(k for k in set(existing) | set(mine) if existing.get(k) != mine.get(k))
     if diff:
         raise TrialError(f"{store.directory}: cannot resume with a different config (differs in {', '.join(diff)})")
+    ran = store.manifest.get("batch", 1)  # trials written before batching ran one course per task
+    if ran != batch:
+        raise TrialError(
+            f"{store.directory}: cannot resume with batch {batch}: the trial ran with batch {ran} (its finished "
+            f"tasks are groups of {ran} courses); resume with --batch {ran}"
+        )
 
 
 def run_trial(
@@ -174,6 +184,7 @@ def run_trial(
     on_event: Callable[[str], None] | None = None,
     course_fn: Callable[[CourseTask], dict[str, Any]] = run_course,
     batch: int = 1,
+    policies: Mapping[str, TrialPolicy] | None = None,
 ) -> TrialResult:
     """Run (or resume) a virtual trial in ``directory``.
 
@@ -199,12 +210,19 @@ def run_trial(
         The task function (tests inject failures through it; used when ``batch == 1``).
     batch : int
         Courses per task, run in lockstep with batched blocks (:func:`make_tasks`); the results are
-        the same for every ``batch``, a resumed trial must use the same one.
+        the same for every ``batch``. It is stored in the manifest: a resumed trial must use the same
+        one (its finished tasks are groups of that many courses).
+    policies : mapping of str to TrialPolicy, optional
+        Policies given directly, by their name in ``config.policies`` (a label, e.g. the policy a
+        campaign learned, :mod:`sims.campaign.closed_loop`); the other names are parsed
+        (:func:`~sims.trial.policies.parse_policy`). The manifest stores only the names: the caller
+        vouches that a resumed trial gets the same policy under the same name.
 
     Raises
     ------
     TrialError
-        Bad policy names, a directory holding another trial, or a resume with another config.
+        Bad policy names or ``batch``, a directory holding another trial, or a resume with another
+        config or batch.
     """
     from sims.trial.report import write_report
 
@@ -212,9 +230,9 @@ def run_trial(
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     store = ResultStore(out)
-    _check_manifest(store, config, resume)
-    tasks = [t if batch > 1 else Task(t.key, course_fn, t.payload) for t in make_tasks(config, batch)]
-    store.set_meta(trial_config=config.as_dict())
+    tasks = [t if batch > 1 else Task(t.key, course_fn, t.payload) for t in make_tasks(config, batch, policies)]
+    _check_manifest(store, config, resume, batch)
+    store.set_meta(trial_config=config.as_dict(), batch=batch)
     t0 = time.perf_counter()
     with ExitStack() as stack:
         ex = executor if executor is not None else stack.enter_context(ThreadPoolExecutor(1))
@@ -222,6 +240,12 @@ def run_trial(
                              on_event=note)  # fmt: skip
     wall = time.perf_counter() - t0
     courses = _collect(store, config, tasks)
+    if batch > 1:  # one outcome per course, as without batching (a group's courses share its outcome)
+        outcomes = [
+            TaskOutcome(course_key(p.policy_name, p.index), o.status, o.attempts, o.error, o.seconds)
+            for task, o in zip(tasks, outcomes, strict=True)
+            for p in task.payload
+        ]
     ran = [o for o in outcomes if o.status == "ok"]
     report = write_report(out, config, courses, outcomes, wall_seconds=wall, plots=plots, courses_run=len(ran))
     recording = None

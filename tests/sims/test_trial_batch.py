@@ -54,3 +54,27 @@ def test_trial_with_batched_courses_writes_the_same_report(tmp_path: Path) -> No
 def test_batch_must_be_a_positive_int() -> None:
     with pytest.raises(TrialError, match="batch: must be an int >= 1"):
         make_tasks(_config(), 0)
+
+
+def test_cli_batch_writes_the_same_trial_json_and_is_kept_on_resume(tmp_path: Path, capsys: Any) -> None:
+    from sims.cli.main import main
+
+    args = ["trial", "--patients", "2", "--sessions", "1", "--blocks", "2", "--block-duration", "1.5", "--rest", "5",
+            "--policies", "heuristic", "none", "random", "--no-progress", "--no-plots", "--no-record"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "one")]) == 0
+    assert main([*args, "--out", str(tmp_path / "many"), "--batch", "4"]) == 0
+    capsys.readouterr()
+    a, b = (json.loads((tmp_path / d / "trial.json").read_text()) for d in ("one", "many"))
+    assert {k: v for k, v in a.items() if k != "run"} == {k: v for k, v in b.items() if k != "run"}
+    same = ("courses", "courses_ok", "courses_run", "failed", "blocks_simulated", "probes")
+    assert {k: a["run"][k] for k in same} == {k: b["run"][k] for k in same} and a["run"]["courses"] == 6
+    assert json.loads((tmp_path / "many" / "manifest.json").read_text())["batch"] == 4
+    code = main([*args, "--out", str(tmp_path / "many"), "--resume", "--batch", "2"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "resume with --batch 4" in err, err
+    assert main([*args, "--out", str(tmp_path / "many"), "--resume", "--batch", "4"]) == 0
+    capsys.readouterr()
+    code = main([*args, "--out", str(tmp_path / "zero"), "--batch", "0"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.endswith("--batch: expected a positive integer, got 0 (see camdp trial --help)"), err
+    assert not (tmp_path / "zero").exists()
