@@ -48,9 +48,11 @@ from sims.recording.native_log import native_stderr_captured
 __all__ = [
     "IncompleteInputWarning",
     "TransitionsLoadError",
+    "entity_columns",
     "load_transitions",
     "read_recording",
     "read_recording_file",
+    "read_store",
     "recording_spec",
     "salvage_recording",
 ]
@@ -74,25 +76,79 @@ def _has_rows(store: Any) -> bool:
         return True
 
 
-def _read_store(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """Transition rows (unvalidated) and metadata of a recording Rerun can read; raises the reader's errors."""
+def read_store(path: str | os.PathLike[str], *, sink: list[str] | None = None) -> Any:
+    """Rerun's chunk store of a recording, Rerun's log lines captured and its "no footer" warning muted.
+
+    The one place a recording is handed to Rerun's reader (transitions, the stored spec, a trial's
+    probe series). It does not check the framing: a torn file reads as its complete prefix on 0.46
+    (see :func:`sims.recording.framing.scan_rrd` for telling).
+
+    Parameters
+    ----------
+    path : path-like
+    sink : list of str, optional
+        Receives Rerun's own log lines (ANSI stripped) printed while reading.
+
+    Returns
+    -------
+    rerun.chunk.ChunkStore
+
+    Raises
+    ------
+    OSError
+        If Rerun cannot decode the file: ``"<path>: Rerun cannot decode the recording: <why>"``.
+    """
     from rerun.chunk import RrdReader
 
-    log: list[str] = []
+    log: list[str] = [] if sink is None else sink
     try:
         with native_stderr_captured(log), warnings.catch_warnings():
             # a file without footer reads with a "no footer" warning: the framing already told us
             warnings.simplefilter("ignore")
-            store = RrdReader(path).stream().collect()
+            return RrdReader(Path(path)).stream().collect()
+    except Exception as exc:  # the reader raises RuntimeError / ValueError on a bad file
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        why = f"{first} ({log[0]})" if log else first
+        raise OSError(f"{path}: Rerun cannot decode the recording: {why}") from None
+
+
+def entity_columns(table: pd.DataFrame, component: str) -> dict[str, str]:
+    """The columns of a store's dataframe that hold ``component``, by entity path.
+
+    Rerun names a dataframe column ``<entity path>:<archetype>:<component>``; this is the one place
+    that takes such a name apart.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        ``store.reader(index=...).to_pandas()`` of :func:`read_store`'s store.
+    component : str
+        ``"<archetype>:<component>"``, e.g. ``"Scalars:scalars"``.
+
+    Returns
+    -------
+    dict
+        Entity path (``"/trial/none/fm_proxy/000"``) -> column name, in the table's order.
+    """
+    suffix = ":" + component
+    return {str(c)[: -len(suffix)]: str(c) for c in table.columns if str(c).endswith(suffix)}
+
+
+def _read_store(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Transition rows (unvalidated) and metadata of a recording Rerun can read; raises TransitionsError."""
+    try:
+        store = read_store(path)
+        with native_stderr_captured():
             table = store.reader(index="block", contents=RRD_ENTITY).to_pandas() if _has_rows(store) else None
             try:
                 meta_df = store.reader(index=None, contents=META_ENTITY).to_pandas()
             except Exception:  # no static metadata in a prefix cut early
                 meta_df = None
+    except OSError as exc:
+        raise TransitionsError(str(exc)) from None
     except Exception as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        why = f"{first} ({log[0]})" if log else first
-        raise TransitionsError(f"{path}: Rerun cannot decode the recording: {why}") from None
+        raise TransitionsError(f"{path}: Rerun cannot decode the recording: {first}") from None
     meta: dict[str, Any] = {}
     col = f"{META_ENTITY}:metadata_json"
     if meta_df is not None and col in meta_df.columns and len(meta_df):
@@ -305,17 +361,14 @@ def recording_spec(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     recording, stores no spec, or its spec is not a JSON object (the table reader reports an
     unreadable file on its own).
     """
-    from rerun.chunk import RrdReader
-
     try:
         framing = scan_rrd(path)
     except RrdFramingError:
         return None
 
     def read(p: Path) -> Any:
-        with native_stderr_captured(), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            store = RrdReader(p).stream().collect()
+        store = read_store(p)
+        with native_stderr_captured():
             return store.reader(index=None, contents=SPEC_ENTITY).to_pandas()
 
     try:

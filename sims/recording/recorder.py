@@ -30,12 +30,13 @@ also appended, flushed and fsynced to a JSON-lines sidecar ``<file>.rrd.blocks.j
 process killed mid-episode leaves every finished block readable even if the ``.rrd`` was cut
 inside a message (:func:`sims.recording.reader.load_transitions` falls back to the sidecar).
 
-Writing is guarded: a recorder holds an exclusive lock (``<file>.rrd.lock``, ``flock``) while it
-writes, so a second process given the same file is refused; an existing recording is replaced only
-when asked (``replace=True``; ``camdp episode --force``); a write that fails (disk full, read-only
-or vanished folder) raises :class:`RecordingError` naming the file and how many blocks stay
-readable; and :meth:`EpisodeRecorder.close` checks after the last flush that the file is whole and
-the sidecar holds every block, else raises naming what was lost.
+Writing goes through the one writer of ``.rrd`` files, :class:`sims.recording.writer.RrdWriter`:
+an exclusive lock (``<file>.rrd.lock``) while it writes, so a second process given the same file is
+refused; an existing recording is replaced only when asked (``replace=True``; ``camdp episode
+--force``); a write that fails (disk full, read-only or vanished folder) raises
+:class:`~sims.recording.guard.RecordingError` naming the file and how many blocks stay readable;
+and :meth:`EpisodeRecorder.close` checks after the last flush that the file is whole and the
+sidecar holds every block, else raises naming what was lost.
 """
 
 from __future__ import annotations
@@ -52,21 +53,14 @@ import numpy as np
 import rerun as rr
 
 from sims.recording.blueprint import blueprint
-from sims.recording.framing import RrdFramingError, scan_rrd
 from sims.recording.geometry import geometry_archetypes, xyzw
-from sims.recording.guard import RecordingError, check_recording_target, write_failure
+from sims.recording.guard import RecordingError
 from sims.recording.layout import META_ENTITY, POLICY_ENTITY, RRD_ENTITY, SPEC_ENTITY, sidecar_path
-from sims.recording.lock import acquire_lock, lock_path, release_lock
-from sims.recording.native_log import native_stderr_captured
+from sims.recording.writer import RrdWriter
 
 __all__ = ["APPLICATION_ID", "EpisodeRecorder"]
 
 APPLICATION_ID: Final = "camdp-rehab"
-
-#: Longest wait, s, for Rerun's file writer to take a block (a normal flush takes milliseconds). When
-#: the disk fills, rerun-sdk 0.46's writer thread can stop without answering, and an unbounded flush
-#: (or the disconnect that follows, or the interpreter's exit) would then wait forever.
-FLUSH_TIMEOUT: Final = 10.0
 JOINTS: Final = ("shoulder", "elbow")
 _TORQUES: Final = (
     ("human", "tau_human"),
@@ -77,17 +71,8 @@ _TORQUES: Final = (
 )
 
 
-def _acquire_lock(path: Path) -> int:
-    """Take the recording's exclusive writer lock (non-blocking); return its file descriptor."""
-    return acquire_lock(
-        lock_path(path),
-        error=RecordingError,
-        refusal=f"{path}: another process (pid {{pid}}) is writing this recording; wait for it or choose another file",
-    )
-
-
-def _release_lock(path: Path, fd: int) -> None:
-    release_lock(lock_path(path), fd)
+def _blocks(n: int) -> str:
+    return f"{n} block{'s' if n != 1 else ''}"
 
 
 def _decimate(time: np.ndarray, rate: float | None) -> np.ndarray:
@@ -162,49 +147,49 @@ class EpisodeRecorder:
         self.series_rate = series_rate
         self._geometry_done = False
         self._closed = False
-        self._failed: str | None = None
         self.blocks_written = 0
+        self._writer = RrdWriter(
+            self.path,
+            application_id=APPLICATION_ID,
+            recording_id=recording_id,
+            blueprint=blueprint(),
+            replace=replace,
+            contents=lambda: _blocks(self.blocks_written),
+            redo="run the episode again",
+        )
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._lock = _acquire_lock(self.path)
-        except OSError as exc:
-            raise RecordingError(f"{self.path}: cannot create the recording ({exc.strerror or exc})") from None
-        try:
-            check_recording_target(self.path, replace=replace)
-            self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
-            with native_stderr_captured():
-                self.rec.save(self.path, default_blueprint=blueprint())
             self._side = open(self.sidecar, "w", encoding="utf-8")  # noqa: SIM115 (closed in close())
-            self._inode = os.stat(self.path).st_ino
-        except RecordingError:
-            _release_lock(self.path, self._lock)
-            raise
-        except (OSError, RuntimeError) as exc:
-            _release_lock(self.path, self._lock)
-            raise RecordingError(
-                f"{self.path}: cannot create the recording ({write_failure(self.path, exc)})"
-            ) from None
+        except OSError as exc:
+            with contextlib.suppress(RecordingError):
+                self._writer.close()
+            raise RecordingError(f"{self.sidecar}: cannot create the block sidecar ({exc.strerror or exc})") from None
+        rec = self._writer.stream
         meta = _jsonable(dict(metadata))
         doc = "# CaMDP rehabilitation episode\n\n```json\n" + json.dumps(meta, indent=1) + "\n```\n"
-        self.rec.log("/meta", rr.TextDocument(doc, media_type="text/markdown"), static=True)
-        self.rec.log(META_ENTITY, rr.AnyValues(metadata_json=json.dumps(meta)), static=True)
+        rec.log("/meta", rr.TextDocument(doc, media_type="text/markdown"), static=True)
+        rec.log(META_ENTITY, rr.AnyValues(metadata_json=json.dumps(meta)), static=True)
         if spec is not None:
-            self.rec.log(SPEC_ENTITY, rr.TextDocument(json.dumps(_jsonable(spec))), static=True)
+            rec.log(SPEC_ENTITY, rr.TextDocument(json.dumps(_jsonable(spec))), static=True)
         if policy is not None:
-            self.rec.log(POLICY_ENTITY, rr.TextDocument(json.dumps(_jsonable(policy), indent=1)), static=True)
-        self.rec.log("/plots/joints/q", rr.SeriesLines(names=[f"q_{j}" for j in JOINTS]), static=True)
-        self.rec.log("/plots/joints/q_ref", rr.SeriesLines(names=[f"q_ref_{j}" for j in JOINTS]), static=True)
-        self.rec.log("/plots/joints/q_exo", rr.SeriesLines(names=[f"q_exo_{j}" for j in JOINTS]), static=True)
+            rec.log(POLICY_ENTITY, rr.TextDocument(json.dumps(_jsonable(policy), indent=1)), static=True)
+        rec.log("/plots/joints/q", rr.SeriesLines(names=[f"q_{j}" for j in JOINTS]), static=True)
+        rec.log("/plots/joints/q_ref", rr.SeriesLines(names=[f"q_ref_{j}" for j in JOINTS]), static=True)
+        rec.log("/plots/joints/q_exo", rr.SeriesLines(names=[f"q_exo_{j}" for j in JOINTS]), static=True)
         for kind, _ in _TORQUES:
-            self.rec.log(f"/plots/torque/{kind}", rr.SeriesLines(names=[f"{kind}_{j}" for j in JOINTS]), static=True)
+            rec.log(f"/plots/torque/{kind}", rr.SeriesLines(names=[f"{kind}_{j}" for j in JOINTS]), static=True)
         for j in JOINTS:
-            self.rec.log(
-                f"/plots/fatigue/{j}", rr.SeriesLines(names=[f"{c}_{j}" for c in ("MA", "MR", "MF")]), static=True
-            )
-        self.rec.log("/plots/assistance", rr.SeriesLines(names=["assistance"]), static=True)
-        self.rec.log("/camdp/state", rr.SeriesLines(names=["s0", "ss", "s1"]), static=True)
-        self.rec.log("/camdp/action", rr.SeriesLines(names=["a0", "a1"]), static=True)
-        self.rec.log("/camdp/reward", rr.SeriesLines(names=["r0", "rs", "r1"]), static=True)
+            rec.log(f"/plots/fatigue/{j}", rr.SeriesLines(names=[f"{c}_{j}" for c in ("MA", "MR", "MF")]), static=True)
+        rec.log("/plots/assistance", rr.SeriesLines(names=["assistance"]), static=True)
+        rec.log("/camdp/state", rr.SeriesLines(names=["s0", "ss", "s1"]), static=True)
+        rec.log("/camdp/action", rr.SeriesLines(names=["a0", "a1"]), static=True)
+        rec.log("/camdp/reward", rr.SeriesLines(names=["r0", "rs", "r1"]), static=True)
+        try:  # the static part goes to disk now: fd 2 is not held while the first block runs
+            self._writer.flush()
+        except RecordingError:
+            with contextlib.suppress(OSError):
+                self._side.close()
+            self._writer.close()
+            raise
 
     # -- geometry -------------------------------------------------------------------------
     @property
@@ -222,16 +207,17 @@ class EpisodeRecorder:
             return
         import mujoco
 
+        rec = self._writer.stream
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         tracked = set(body_names)
         logged_bodies: set[str] = set()
         for body_id, geom, arch in geometry_archetypes(model):
             body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body_id) or f"body{body_id}"
-            self.rec.log(f"/world/{body}/{geom}", arch, static=True)
+            rec.log(f"/world/{body}/{geom}", arch, static=True)
             if body not in tracked and body not in logged_bodies:
                 logged_bodies.add(body)
-                self.rec.log(
+                rec.log(
                     f"/world/{body}",
                     rr.Transform3D(
                         translation=data.xpos[body_id].copy(), quaternion=rr.Quaternion(xyzw=xyzw(data.xquat[body_id]))
@@ -246,7 +232,7 @@ class EpisodeRecorder:
         time = np.asarray(trace.time, dtype=np.float64)
         idx = _decimate(time, self.series_rate)
         times = [rr.TimeColumn("sim_time", duration=t0 + time[idx])]
-        send = self.rec.send_columns
+        send = self._writer.stream.send_columns
 
         def series(entity: str, values: Any) -> None:
             arr = np.asarray(values, dtype=np.float64)[idx]
@@ -289,7 +275,8 @@ class EpisodeRecorder:
         """
         block = int(row["block"])
         idx = [rr.TimeColumn("block", sequence=[block]), rr.TimeColumn("sim_time", duration=[t_end])]
-        send = self.rec.send_columns
+        rec = self._writer.stream
+        send = rec.send_columns
         send(
             "/camdp/state",
             indexes=idx,
@@ -305,18 +292,18 @@ class EpisodeRecorder:
         )
         full = {k: _jsonable(v) for k, v in row.items()}
         full.update({k: _jsonable(v) for k, v in (extra or {}).items()})
-        self.rec.set_time("block", sequence=block)
-        self.rec.set_time("sim_time", duration=t_end)
+        rec.set_time("block", sequence=block)
+        rec.set_time("sim_time", duration=t_end)
         values = {k: v for k, v in full.items() if isinstance(v, int | float | str) and not isinstance(v, bool)}
-        self.rec.log(RRD_ENTITY, rr.AnyValues(**values))  # type: ignore[arg-type]  # (stub types kwargs as bool)
-        self.rec.reset_time()
+        rec.log(RRD_ENTITY, rr.AnyValues(**values))  # type: ignore[arg-type]  # (stub types kwargs as bool)
+        rec.reset_time()
         self.flush()
         try:
             self._side.write(json.dumps(full) + "\n")
             self._side.flush()
             os.fsync(self._side.fileno())
         except OSError as exc:
-            self._fail(self.sidecar, exc)
+            self._writer.fail(self.sidecar, exc)
         self.blocks_written += 1
 
     def log_events(self, events: Sequence[tuple[float, str, str]]) -> None:
@@ -324,7 +311,7 @@ class EpisodeRecorder:
         if not events:
             return
         t = np.array([e[0] for e in events], dtype=np.float64)
-        self.rec.send_columns(
+        self._writer.stream.send_columns(
             "/events",
             indexes=[rr.TimeColumn("sim_time", duration=t)],
             columns=rr.TextLog.columns(text=[e[2] for e in events], level=[e[1] for e in events]),
@@ -339,25 +326,7 @@ class EpisodeRecorder:
             If the write fails (disk full, read-only, folder deleted): the blocks flushed before stay
             readable.
         """
-        if self._failed is not None:
-            raise RecordingError(self._failed)
-        try:
-            with native_stderr_captured():
-                self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
-        except (RuntimeError, OSError) as exc:
-            self._fail(self.path, exc)
-
-    def _fail(self, what: Path, exc: BaseException) -> None:
-        n = self.blocks_written
-        self._failed = (
-            f"{what}: cannot write the recording ({write_failure(what, exc)}); "
-            f"the {n} block{'s' if n != 1 else ''} flushed before stay readable, the rest is not recorded"
-        )
-        error = RecordingError(self._failed)
-        # Rerun's writer thread is gone: its exit hook may then wait forever (see FLUSH_TIMEOUT); the
-        # command line ends such a process at once after its one-line message.
-        error.writer_stopped = isinstance(exc, RuntimeError)
-        raise error from None
+        self._writer.flush()
 
     def close(self) -> None:
         """Flush, write the footer, close the files and check that they are whole (idempotent).
@@ -372,45 +341,15 @@ class EpisodeRecorder:
         if self._closed:
             return
         self._closed = True
-        failure: BaseException | None = None
-        try:
-            with native_stderr_captured():
-                if self._failed is None:  # after a failed write the writer is gone: disconnect would wait forever
-                    self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
-                    self.rec.disconnect()
-        except (RuntimeError, OSError) as exc:
-            failure = exc
-        finally:
-            with contextlib.suppress(OSError):
-                self._side.close()
-            _release_lock(self.path, self._lock)
-        if self._failed is not None:
-            return
-        if failure is not None:
-            self._fail(self.path, failure)
-        self._check_complete()
+        with contextlib.suppress(OSError):
+            self._side.close()
+        self._writer.close()
+        if not self._writer.failed:
+            self._check_sidecar()
 
-    def _check_complete(self) -> None:
-        """After the last flush: the file is ours and whole, the sidecar holds every block."""
+    def _check_sidecar(self) -> None:
+        """After the last flush (the file is whole): the sidecar holds every block."""
         n = self.blocks_written
-        blocks = f"{n} block{'s' if n != 1 else ''}"
-        try:
-            st = os.stat(self.path)
-        except OSError:
-            raise RecordingError(
-                f"{self.path}: the recording is gone after its last flush (file or folder removed while it was "
-                f"written): its {blocks} are lost; run the episode again"
-            ) from None
-        if st.st_ino != self._inode:
-            raise RecordingError(
-                f"{self.path}: the file was replaced by another while it was written: this episode's {blocks} are lost"
-            )
-        try:
-            state: str = scan_rrd(self.path).state
-        except RrdFramingError:
-            state = "not an .rrd file"
-        if state != "whole":
-            raise RecordingError(f"{self.path}: the recording is not whole after its last flush ({state})")
         try:
             with open(self.sidecar, encoding="utf-8") as fh:
                 lines = sum(1 for line in fh if line.endswith("\n"))
@@ -419,7 +358,7 @@ class EpisodeRecorder:
                 f"{self.sidecar}: the block sidecar is gone after the last flush (the recording itself is whole)"
             ) from None
         if lines != n:
-            raise RecordingError(f"{self.sidecar}: the block sidecar holds {lines} of the {blocks} written")
+            raise RecordingError(f"{self.sidecar}: the block sidecar holds {lines} of the {_blocks(n)} written")
 
     def __enter__(self) -> EpisodeRecorder:
         return self

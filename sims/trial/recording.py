@@ -22,8 +22,11 @@ The default blueprint shows the policies' mean curves, the event log and the con
 one tab per policy with every patient's change, the mean and its interval.
 
 Everything is logged with ``send_columns`` once the courses are finished (the client writes it; the
-workers never touch the file). :func:`read_trial_recording` reads the per-patient probe series back
-into a table.
+workers never touch the file), through the project's one writer of ``.rrd`` files
+(:class:`sims.recording.writer.RrdWriter`: lock, no silent overwrite, bounded flushes after each
+policy, verification after the last one, one-line errors). :func:`read_trial_recording` reads the
+per-patient probe series back into a table through :func:`sims.recording.reader.read_store`, and
+refuses a file that is not whole.
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from sims.recording.framing import RrdFramingError, scan_rrd
+from sims.recording.reader import entity_columns, read_store
+from sims.recording.writer import RrdWriter
 from sims.trial.config import TrialConfig
 from sims.trial.policies import policy_key
 
@@ -83,15 +89,56 @@ def write_trial_recording(
     config: TrialConfig,
     courses: Mapping[str, Sequence[Mapping[str, Any] | None]],
     report: Mapping[str, Any],
+    *,
+    replace: bool = True,
 ) -> Path:
-    """Write the trial's recording to ``path`` (replaced if it exists) and return it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write the trial's recording to ``path`` and return it.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.rrd`` file (``DIR/trial.rrd``).
+    config, courses, report
+        The trial's configuration, its finished courses per policy (None for a failed one) and its
+        report (:func:`sims.trial.report.write_report`).
+    replace : bool
+        Replace an existing recording. True by default: the trial's folder belongs to its run (the
+        runner refuses a folder holding another trial unless resuming it), and a resumed or re-run
+        trial writes its recording again.
+
+    Raises
+    ------
+    RecordingError
+        If another process writes the file, the disk is full or read-only, or the file is not whole
+        after its last flush (one line naming the file).
+    """
     keys = [policy_key(n) for n in config.policies]
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"trial-seed-{config.seed}", send_properties=False)
-    rec.save(path, default_blueprint=_blueprint(keys, config.policies))
+    done = [0]
+    with RrdWriter(
+        path,
+        application_id=APPLICATION_ID,
+        recording_id=f"trial-seed-{config.seed}",
+        blueprint=_blueprint(keys, config.policies),
+        replace=replace,
+        contents=lambda: f"series of {done[0]} of the {len(keys)} policies",
+        redo="run the trial again with --resume",
+    ) as writer:
+        _log_trial(writer, config, courses, report, done)
+    return Path(path)
+
+
+def _log_trial(
+    writer: RrdWriter,
+    config: TrialConfig,
+    courses: Mapping[str, Sequence[Mapping[str, Any] | None]],
+    report: Mapping[str, Any],
+    done: list[int],
+) -> None:
+    """Log the trial's layout (module docstring) through ``writer``, flushing after each policy."""
+    keys = [policy_key(n) for n in config.policies]
     gap = config.hours_between_sessions / 24.0
     S = config.sessions
+    rec = writer.stream
     meta = {"config": report["config"], "endpoint": report["endpoint"], "comparisons": report["comparisons"]}
     doc = "# CaMDP virtual trial\n\n```json\n" + json.dumps(meta, indent=1) + "\n```\n"
     rec.log("/meta", rr.TextDocument(doc, media_type="text/markdown"), static=True)
@@ -140,6 +187,9 @@ def write_trial_recording(
                 events.append((2 * s + 1, float(day[2 * s + 1]), text))
             text = f"{who} post-course probe FM {c['post']['fm_proxy']:.1f} (endpoint {c['endpoint']:+.2f})"
             events.append((2 * S, S * gap, text))
+        writer.flush()  # this policy's series are on disk (and fd 2 given back)
+        done[0] += 1
+        rec = writer.stream  # the same stream; fd 2 captured again until the next flush
     if events:
         events.sort(key=lambda e: e[0])
         rec.send_columns(
@@ -147,9 +197,6 @@ def write_trial_recording(
             indexes=[rr.TimeColumn("probe", sequence=[e[0] for e in events]), _days([e[1] for e in events])],
             columns=rr.TextLog.columns(text=[e[2] for e in events], level=["INFO"] * len(events)),
         )
-    rec.flush()
-    rec.disconnect()
-    return path
 
 
 def read_trial_recording(path: str | Path) -> pd.DataFrame:
@@ -164,22 +211,28 @@ def read_trial_recording(path: str | Path) -> pd.DataFrame:
     Raises
     ------
     OSError
-        If the file cannot be read as a recording.
+        If the file cannot be read as a recording, or is not whole (cut, or its writer stopped
+        before closing it): its probe series would be silently short.
     """
-    from rerun.chunk import RrdReader
-
     path = Path(path)
+
+    def refused(why: object) -> OSError:
+        return OSError(f"{path}: cannot read the trial recording ({str(why).removeprefix(f'{path}: ')})")
+
     try:
-        store = RrdReader(str(path)).stream().collect()
-        table = store.reader(index="probe").to_pandas()
-    except Exception as exc:  # the reader raises RuntimeError / ValueError on a bad file
-        raise OSError(f"{path}: cannot read the trial recording ({exc})") from None
+        framing = scan_rrd(path)
+    except RrdFramingError as exc:
+        raise refused(exc) from None
+    if framing.state != "whole":
+        raise refused(f"it {framing.describe()}")
+    try:
+        table = read_store(path).reader(index="probe").to_pandas()
+    except Exception as exc:  # read_store's OSError, or the query's own error on a bad store
+        raise refused(exc) from None
     rows = []
-    for col in table.columns:
-        parts = col.split(":")[0].split("/")  # ['', 'trial', key, 'fm_proxy', k]
-        if not (
-            col.endswith(":Scalars:scalars") and len(parts) == 5 and parts[1] == "trial" and parts[3] == "fm_proxy"
-        ):
+    for entity, col in entity_columns(table, "Scalars:scalars").items():
+        parts = entity.split("/")  # ['', 'trial', key, 'fm_proxy', k]: this module's layout
+        if not (len(parts) == 5 and parts[1] == "trial" and parts[3] == "fm_proxy"):
             continue
         key, k = parts[2], int(parts[4])
         for seq, val in zip(table["probe"], table[col], strict=True):
