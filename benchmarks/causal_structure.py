@@ -29,7 +29,8 @@ import numpy as np
 import pandas as pd
 from scipy.stats import kruskal
 
-from high_layer.estimation.independence import factor_tests, permutation_test, stratified_mean_test
+from high_layer.estimation.independence import factor_tests
+from high_layer.estimation.permutation import permutation_test, stratified_mean_test
 from sims.clinical import ClinicalAbstraction
 from sims.exploration import EXPLORATION_SEED, ExplorationDesign, explore, rerate
 
