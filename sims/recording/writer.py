@@ -247,7 +247,13 @@ class RrdWriter:
         except RrdFramingError:
             state = "not an .rrd file"
         if state != "whole":
-            raise RecordingError(f"{self.path}: the recording is not whole after its last flush ({state})")
+            # Rerun's flush can report success although its writer thread failed: say why if the disk tells
+            why = write_failure(self.path, RuntimeError(""))
+            cause = f": {why}" if why in ("no space left on device", "read-only file system") else ""
+            raise RecordingError(
+                f"{self.path}: the recording is not whole after its last flush ({state}{cause}); "
+                f"its {self._contents()} may not all read back"
+            )
 
     def __enter__(self) -> RrdWriter:
         return self
