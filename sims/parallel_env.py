@@ -9,7 +9,8 @@ same transitions for the same seed and actions.
 agent       observation                            action
 ==========  =====================================  ==========================================
 patient     ``MultiDiscrete([S0, Ss])``: ``(s0,     ``Discrete(A0)``: the spec's ``A0`` labels,
-            ss)``, its own factor and the shared   patient strategies (``active``, ...)
+            ss)``, its own factor and the shared   patient strategies (``active``, ...) or the
+                                                   supported rest (``rest``)
 robot       ``MultiDiscrete([S1, Ss])``: ``(s1,     ``Discrete(A1)``: the spec's ``A1`` labels,
             ss)``                                  controllers (``assist_as_needed``, ...)
 ==========  =====================================  ==========================================
@@ -20,7 +21,8 @@ combined by the spec's rule (``r0 * rs * r1`` for ``"product"``, ``r0 + rs + r1`
 transition row (``None`` if diverged) and the full abstract state before and after. Episodes are
 truncated (never terminated) after ``config.blocks`` block slots, or after more than
 ``config.max_failures`` diverged blocks; a diverged block uses up its slot, returns reward 0 and
-leaves the state unchanged.
+leaves the state unchanged. The session's probe (for the clinical abstraction), the patient's
+supported rest and the supported rest between blocks are the stepper's, as in the loop.
 """
 
 from __future__ import annotations
@@ -59,8 +61,8 @@ class RehabParallelEnv(ParallelEnv):
         self.config = config if config is not None else EpisodeConfig()
         self.stepper = EpisodeStepper(self.config, spec)
         self.model = self.stepper.model
-        S0, Ss, S1 = self.model.state_shape
-        A0, A1 = self.model.action_shape
+        S0, Ss, S1 = self.stepper.shape
+        A0, A1 = len(self.stepper.labels.A0), len(self.stepper.labels.A1)
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.observation_spaces = {
@@ -90,7 +92,7 @@ class RehabParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Start an episode: fresh patient, the preset's NIHSS score, low assistance.
+        """Start an episode: a fresh patient, in the abstraction's start state (see :meth:`EpisodeStepper.reset`).
 
         With ``seed`` the episode's randomness is ``SeedSequence([seed, config.episode])``, exactly
         as :func:`sims.episode.loop.run_episode` with ``config.seed = seed``; without, the last seed

@@ -1,14 +1,19 @@
 """``camdp episode``: a headless CaMDP-driven rehabilitation episode, recorded to ``.rrd``.
 
-With no arguments: 10 blocks of the moderate patient under the best decentralized policy of the
-shipped spec (``sims/data/rehab_camdp.json``), recorded to ``runs/episode.rrd``. Each block's line
+With no arguments: 10 blocks of the moderate patient in the default abstraction
+(:data:`sims.episode.designs.DEFAULT_DESIGN`) under its shipped spec and policy, in the session
+design the spec was estimated with, recorded to ``runs/episode.rrd``. ``--abstraction nihss``
+plays the earlier NIHSS-like spec (``sims/data/rehab_camdp.json``, ``default_policy.json``, 20 s
+blocks, no rests); ``--abstraction clinical`` the clinical one (``clinical_camdp.json``,
+``clinical_policy.json``; the session's unassisted probe rates the impairment, 10 s blocks, a
+60 s supported rest between blocks, the patient may rest in place of a block). Each block's line
 is printed as soon as the block finishes, with its warnings beneath it; at the end, how to open the
 recording. Every option is checked before anything runs or is written.
 
 Example::
 
     camdp episode --blocks 20 --patient severe --schedule fixed:active,assist_as_needed
-    camdp episode --policy policy.json --out runs/ep.rrd
+    camdp episode --abstraction nihss --policy policy.json --out runs/ep.rrd
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from sims.cli.options import (
     block_duration,
     check_input_file,
     check_output_file,
+    finite_float,
     non_negative_int,
     positive_int,
 )
@@ -36,8 +42,12 @@ if TYPE_CHECKING:
 
 __all__ = ["add_arguments", "block_header", "block_line", "default_schedule", "main", "parse_schedule", "run"]
 
-#: ``EpisodeConfig().block_duration`` (a test checks they agree; not imported, to keep ``camdp`` quick to start).
-DEFAULT_BLOCK_DURATION: Final = 20.0
+#: ``EpisodeConfig().block_duration`` (a test checks they agree; not imported, to keep ``camdp`` quick to
+#: start): ``None``, the abstraction's design (:data:`sims.episode.designs.DESIGNS`).
+DEFAULT_BLOCK_DURATION: Final = None
+#: The names of :data:`sims.episode.designs.DESIGNS` and its default (a test checks they agree).
+ABSTRACTIONS: Final = ("clinical", "nihss")
+DEFAULT_ABSTRACTION: Final = "nihss"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,11 +56,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=non_negative_int, default=0, help="seed of every random choice")
     parser.add_argument("--patient", default="moderate", choices=("mild", "moderate", "severe"), help="patient preset")
     parser.add_argument(
+        "--abstraction",
+        default=DEFAULT_ABSTRACTION,
+        choices=ABSTRACTIONS,
+        help="how blocks are rated, with its shipped spec, policy and session design: clinical (probe-rated "
+        "impairment, participation, fatigue, assistance; A0 = active / rest) or nihss (the earlier NIHSS-like "
+        f"ratings; A0 = active / passive) (default: {DEFAULT_ABSTRACTION})",
+    )
+    parser.add_argument(
         "--block-duration",
         type=block_duration,
         default=DEFAULT_BLOCK_DURATION,
         metavar="SECONDS",
-        help=f"simulated seconds per block, {MIN_BLOCK_DURATION:g} to {MAX_BLOCK_DURATION:g}",
+        help=f"simulated seconds per block, {MIN_BLOCK_DURATION:g} to {MAX_BLOCK_DURATION:g} "
+        "(default: the abstraction's design: 10 clinical, 20 nihss)",
+    )
+    parser.add_argument(
+        "--rest",
+        type=finite_float(0.0, MAX_BLOCK_DURATION, what="seconds"),
+        default=None,
+        metavar="SECONDS",
+        help="supported rest between blocks (default: the abstraction's design: 60 clinical, 0 nihss)",
     )
     parser.add_argument(
         "--episode",
@@ -59,7 +85,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="episode index, written in the table and mixed into the seed",
     )
     parser.add_argument(
-        "--spec", default=None, metavar="SPEC.json", help="CaMDP spec (default: sims/data/rehab_camdp.json)"
+        "--spec",
+        default=None,
+        metavar="SPEC.json",
+        help="CaMDP spec (default: the abstraction's, sims/data/clinical_camdp.json or rehab_camdp.json)",
     )
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
@@ -67,7 +96,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="POLICY.json",
         help="policy file (pi0, pi1, labels), e.g. from camdp solve --policy-out "
-        "(default: the spec's best decentralized policy)",
+        "(default: the abstraction's shipped policy; with --spec, the spec's best decentralized policy)",
     )
     group.add_argument(
         "--schedule",
@@ -135,23 +164,27 @@ def default_schedule(model: CaMDP) -> tuple[PolicySchedule, str]:
     return PolicySchedule(best.pi0, best.pi1), f"best decentralized policy ({best.method})"
 
 
-def check_spec_fits(model: CaMDP, spec_path: str | Path, shape: tuple[int, int, int]) -> None:
-    """The spec's states must be the abstraction's and its actions low-layer strategies/controllers."""
+def check_spec_fits(model: CaMDP, spec_path: str | Path, shape: tuple[int, int, int], abstraction: str) -> None:
+    """The spec's states must be the abstraction's and its actions low-layer strategies (or the rest)/controllers."""
     import low_layer as low
-    from sims.episode.setup import default_spec_path
+    from sims.episode.actions import REST, is_rest
+    from sims.episode.designs import DESIGNS
 
     if model.state_shape != shape:
         got = " x ".join(map(str, model.state_shape))
         want = " x ".join(map(str, shape))
+        fits = [name for name, d in DESIGNS.items() if d.make().state_shape == model.state_shape]
+        hint = f"--abstraction {fits[0]}" if fits else f"a spec of that shape (e.g. {DESIGNS[abstraction].spec_path})"
         raise UsageError(
-            f"--spec {spec_path}: its states are {got} (S0 x Ss x S1), but an episode rates blocks into {want}; "
-            f"give a spec of that shape (e.g. camdp estimate ... --spec {default_spec_path()})"
+            f"--spec {spec_path}: its states are {got} (S0 x Ss x S1), but the {abstraction} abstraction rates "
+            f"blocks into {want}; give {hint}"
         )
-    bad0 = [a for a in model.labels.A0 if a not in low.STRATEGIES]
+    bad0 = [a for a in model.labels.A0 if a not in low.STRATEGIES and not is_rest(a)]
     bad1 = [a for a in model.labels.A1 if a not in low.CONTROLLERS]
     if bad0:
         raise UsageError(
-            f"--spec {spec_path}: A0 labels {', '.join(bad0)} are not patient strategies ({', '.join(low.STRATEGIES)})"
+            f"--spec {spec_path}: A0 labels {', '.join(bad0)} are not patient strategies "
+            f"({', '.join(low.STRATEGIES)}) or the supported rest ({REST})"
         )
     if bad1:
         raise UsageError(
@@ -201,24 +234,27 @@ def _replacing(out: Path, *, force: bool) -> bool:
 def run(args: argparse.Namespace) -> int:
     """Check every option, then run the episode printing each block as it ends; returns the exit status."""
     from high_layer.spec import load_camdp
-    from sims.episode.loop import EpisodeConfig, PolicySchedule, default_spec_path, run_episode
+    from sims.episode.designs import design_named
+    from sims.episode.loop import EpisodeConfig, PolicySchedule, run_episode
 
     out = None if args.no_record else check_output_file("--out", args.out)
     replacing = out is not None and _replacing(out, force=args.force)
-    spec_path = args.spec if args.spec is not None else default_spec_path()
+    design = design_named(args.abstraction)
+    spec_path = args.spec if args.spec is not None else design.spec_path
     if args.spec is not None:
         check_input_file("--spec", spec_path)
     if args.policy is not None:
         check_input_file("--policy", args.policy)
     model = load_camdp(spec_path)
-    probe = EpisodeConfig(blocks=args.blocks, block_duration=args.block_duration)
-    check_spec_fits(model, spec_path, probe.abstraction.state_shape)
+    check_spec_fits(model, spec_path, design.make().state_shape, design.name)
     if args.policy is not None:
         schedule: Any = PolicySchedule.from_file(args.policy, model)
         source = f"policy {args.policy}"
     elif args.schedule is not None:
         schedule = parse_schedule(args.schedule, model)
         source = f"schedule {args.schedule}"
+    elif args.spec is None:
+        schedule, source = PolicySchedule.from_file(design.policy_path, model), f"policy {design.policy_file}"
     else:
         schedule, source = default_schedule(model)
     config = EpisodeConfig(
@@ -227,16 +263,21 @@ def run(args: argparse.Namespace) -> int:
         patient=args.patient,
         episode=args.episode,
         schedule=schedule,
+        abstraction=design.name,
         block_duration=args.block_duration,
+        rest_between_blocks=args.rest,
     )
     schedule.check(model)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
     if replacing:
         print(f"replacing the recording {out}")
+    duration = design.block_duration if args.block_duration is None else args.block_duration
+    rest = design.rest_between_blocks if args.rest is None else args.rest
     print(
-        f"episode {config.episode}: {plural(config.blocks, 'block')} x {config.block_duration:g} s, "
-        f"patient {config.patient}, seed {config.seed}, {source}"
+        f"episode {config.episode}: {plural(config.blocks, 'block')} x {duration:g} s, "
+        f"patient {config.patient}, seed {config.seed}, {design.name} abstraction, {source}"
+        + (f", {rest:g} s supported rest between blocks" if rest > 0 else "")
     )
     print(block_header())
     sys.stdout.flush()

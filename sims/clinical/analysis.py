@@ -32,7 +32,8 @@ from sims.clinical.centralized import (
     decentralization_cost,
     estimate_centralized,
 )
-from sims.exploration import REST, Coverage, coverage_report
+from sims.episode.actions import REST
+from sims.exploration import Coverage, coverage_report
 
 __all__ = [
     "CONTROLLERS",

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sims.clinical.abstraction import ClinicalAbstraction
-from sims.exploration import REST as REST_LABEL
+from sims.episode.actions import is_rest
 
 __all__ = [
     "ClinicalPolicyError",
@@ -94,7 +94,7 @@ class ClinicalTrialPolicy:
 
         s = int(np.ravel_multi_index(tuple(int(x) for x in obs.abstract_state), self.abstraction.state_shape))
         a0, a1 = self.joint_actions[s]
-        if self.strategies[a0] == REST_LABEL:
+        if is_rest(self.strategies[a0]):
             return REST
         return Practice(self.controllers[a1], self.strategies[a0])
 

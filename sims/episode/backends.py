@@ -4,26 +4,30 @@
 policy, reward rule, events, rows); a backend only turns ``(a0, a1)`` in an abstract state into an
 outcome (:class:`BlockRun`):
 
-- :class:`PhysicsBackend`: the MuJoCo low layer (:func:`low_layer.run_block`), its outcome rated by
-  the episode's :class:`~sims.abstraction.Abstraction`; the physical state (fatigue, slacking,
-  controller adaptation, joint positions) carries over from block to block;
+- :class:`PhysicsBackend`: the MuJoCo low layer (a :class:`low_layer.BlockJob` for
+  :func:`low_layer.run_block` or :func:`low_layer.run_blocks`), its outcome rated by the episode's
+  abstraction; the physical state (fatigue, slacking, controller adaptation, joint positions)
+  carries over from block to block; it also runs the supported rests and the session's probe;
 - :class:`ModelBackend`: samples a CaMDP's own factors (the campaign's ``simulator="model"``: fast,
   with a known truth); next states from ``P0, Ps, P1``, rewards from ``R0, Rs, R1``.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Generator
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from high_layer.model import CaMDP
-from sims.abstraction import Abstraction
+from high_layer.model import CaMDP, Labels
 from sims.episode.rows import block_end
 
-__all__ = ["BlockBackend", "BlockRun", "ModelBackend", "PhysicsBackend"]
+__all__ = ["BlockBackend", "BlockRun", "ModelBackend", "PhysicsBackend", "run_jobs"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -48,7 +52,12 @@ class BlockRun:
     carry : object
         The physical state the next block starts from (``None`` for the model backend).
     result : object
-        The low layer's ``BlockResult`` (its trace is what a recording logs), else ``None``.
+        The low layer's ``BlockResult`` (its trace is what a recording logs), else ``None`` (the
+        model backend, a supported rest).
+    rated : bool
+        False for a supported rest that the abstraction cannot rate (no transition, state unchanged).
+    rate_seconds : float
+        Wall time spent rating the block, s.
     """
 
     status: str
@@ -60,15 +69,18 @@ class BlockRun:
     events: tuple[tuple[float, str, str], ...] = ()
     carry: Any = None
     result: Any = None
+    rated: bool = True
+    rate_seconds: float = 0.0
 
 
 class BlockBackend(Protocol):
     """Simulates one block; see :class:`PhysicsBackend` and :class:`ModelBackend`."""
 
-    #: Whether the block depends on the patient's parameters (``step(..., patient=...)`` is allowed).
+    #: Whether the block depends on the patient's parameters (``step(..., patient=...)`` is allowed)
+    #: and the backend has a physical state (rests, probes, ``carry``).
     takes_patient: ClassVar[bool]
 
-    def run(
+    def jobs(
         self,
         actions: tuple[int, int],
         state: tuple[int, int, int],
@@ -78,37 +90,52 @@ class BlockBackend(Protocol):
         patient: Any,
         duration: float,
         t_start: float,
-    ) -> BlockRun:
-        """One block with the joint action ``actions = (a0, a1)`` from abstract ``state``.
+        rater: Any,
+    ) -> Generator[Any, Any, BlockRun]:
+        """One block with the joint action ``actions = (a0, a1)`` from abstract ``state``, as a generator.
 
-        ``carry`` is the previous non-diverged block's :attr:`BlockRun.carry` (``None`` at the
-        start), ``seed`` the block slot's seed, ``patient`` the patient's parameters for this block
-        (unused by a backend whose ``takes_patient`` is false), ``duration`` the block's simulated
-        seconds and ``t_start`` the episode time at its start.
+        It yields the low layer's ``BlockJob`` of each block it needs simulated and is sent its
+        ``BlockResult`` (a backend without physics yields nothing); it returns the
+        :class:`BlockRun`. ``carry`` is the physical state the block starts from (``None``: a fresh
+        patient), ``seed`` the block slot's seed, ``patient`` the patient's parameters (unused by a
+        backend whose ``takes_patient`` is false), ``duration`` the block's simulated seconds,
+        ``t_start`` the episode time at its start and ``rater`` the abstraction that rates it.
         """
         ...
 
 
+def run_jobs(jobs: Generator[Any, Any, T], run_block: Any) -> T:
+    """Drive a generator of block jobs to its return value, answering each job with ``run_block``.
+
+    (A backend's :meth:`~BlockBackend.jobs`, or the stepper's ``step_jobs``.)
+    """
+    try:
+        job = next(jobs)
+        while True:
+            job = jobs.send(run_block(**{f: getattr(job, f) for f in job.__dataclass_fields__}))
+    except StopIteration as done:
+        return done.value
+
+
 @dataclass(frozen=True)
 class PhysicsBackend:
-    """The MuJoCo low layer, rated by an abstraction.
+    """The MuJoCo low layer, rated by the episode's abstraction.
 
     Parameters
     ----------
     low : module
         :mod:`low_layer` (passed in, so that importing this module does not load MuJoCo).
-    model : CaMDP
-        Names the actions: ``A0`` labels are low-layer strategies, ``A1`` labels controllers.
-    abstraction : Abstraction
+    labels : high_layer.model.Labels
+        Name the actions: ``A0`` labels are low-layer strategies or the supported rest
+        (:data:`sims.episode.actions.REST`), ``A1`` labels controllers.
     """
 
     takes_patient: ClassVar[bool] = True
 
     low: Any
-    model: CaMDP
-    abstraction: Abstraction
+    labels: Labels
 
-    def run(
+    def jobs(
         self,
         actions: tuple[int, int],
         state: tuple[int, int, int],
@@ -118,10 +145,11 @@ class PhysicsBackend:
         patient: Any,
         duration: float,
         t_start: float,
-    ) -> BlockRun:
-        """Run :func:`low_layer.run_block` and rate a non-diverged outcome."""
-        labels = self.model.labels
-        result = self.low.run_block(
+        rater: Any,
+    ) -> Generator[Any, Any, BlockRun]:
+        """Yield the block's :class:`low_layer.BlockJob`; rate a non-diverged outcome with ``rater``."""
+        labels = self.labels
+        result = yield self.low.BlockJob(
             controller=labels.A1[actions[1]],
             strategy=labels.A0[actions[0]],
             patient=patient,
@@ -140,8 +168,50 @@ class PhysicsBackend:
         }
         if status == "diverged":
             return BlockRun(status, state, (0.0, 0.0, 0.0), **common)
-        outcome = self.abstraction(result)
-        return BlockRun(status, outcome.state, outcome.rewards, features=outcome.features, **common)
+        t0 = time.perf_counter()
+        outcome = rater(result)
+        rated = {"features": outcome.features, "rate_seconds": time.perf_counter() - t0}
+        return BlockRun(status, outcome.state, outcome.rewards, **rated, **common)
+
+    def supported_rest(self, carry: Any, duration: float, patient: Any, seed: int) -> Any:
+        """:func:`low_layer.probe.supported_rest` from ``carry`` (``None``: a fresh patient at rest)."""
+        from low_layer.probe import supported_rest
+
+        start = self.low.LowLevelState() if carry is None else carry
+        return supported_rest(start, float(duration), patient, seed=int(seed))
+
+    def rest_slot(
+        self,
+        state: tuple[int, int, int],
+        *,
+        carry: Any,
+        seed: int,
+        patient: Any,
+        duration: float,
+        t_start: float,
+        rater: Any,
+    ) -> BlockRun:
+        """The patient's rest action: a supported rest of ``duration`` s, rated by ``rater.rate_rest``.
+
+        The status is the simulated hold's. An abstraction without ``rate_rest`` (the NIHSS-like one
+        rates blocks only) leaves the abstract state as it was and gives no reward components
+        (``rated`` false): the stepper records no transition for it.
+        """
+        held = self.supported_rest(carry, duration, patient, seed)
+        common = {"t_end": float(t_start) + float(duration), "carry": held.final_state}
+        status = str(held.status)
+        if status == "diverged" or not callable(getattr(rater, "rate_rest", None)):
+            return BlockRun(status, state, (0.0, 0.0, 0.0), rated=status == "diverged", **common)
+        t0 = time.perf_counter()
+        outcome = rater.rate_rest(held.final_state, status=status)
+        rated = {"features": outcome.features, "rate_seconds": time.perf_counter() - t0}
+        return BlockRun(status, outcome.state, outcome.rewards, **rated, **common)
+
+    def probe(self, patient: Any, carry: Any, seed: int) -> Any:
+        """The unassisted probe (:func:`low_layer.probe.run_probe`) of ``patient`` where ``carry`` left it."""
+        from low_layer.probe import run_probe
+
+        return run_probe(patient, carry, seed=int(seed))
 
 
 def _row_cdfs(P: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -179,7 +249,7 @@ class ModelBackend:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_cdf", tuple(_row_cdfs(P) for P in (self.model.P0, self.model.Ps, self.model.P1)))
 
-    def run(
+    def jobs(
         self,
         actions: tuple[int, int],
         state: tuple[int, int, int],
@@ -189,6 +259,14 @@ class ModelBackend:
         patient: Any,
         duration: float,
         t_start: float,
+        rater: Any,
+    ) -> Generator[Any, Any, BlockRun]:
+        """One sampled transition of the model (yields nothing: there is no physics to run)."""
+        return self.run(actions, state, seed=seed, duration=duration, t_start=t_start)
+        yield  # a generator, like every backend's jobs
+
+    def run(
+        self, actions: tuple[int, int], state: tuple[int, int, int], *, seed: int, duration: float, t_start: float
     ) -> BlockRun:
         """One sampled transition of the model."""
         m = self.model

@@ -7,13 +7,13 @@ is :func:`sims.episode.loop.run_episode`; all four types are re-exported from :m
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import pandas as pd
 
-from sims.abstraction import Abstraction
 from sims.errors import SimsError
 from sims.schedules import RandomSchedule
 
@@ -36,34 +36,55 @@ class EpisodeConfig:
         Base seed (with ``episode``) of every random choice.
     patient : str or PatientParams
         A ``low_layer.PATIENTS`` preset name or parameters.
-    block_duration : float
-        Simulated seconds per block.
+    block_duration : float, optional
+        Simulated seconds per block; ``None``: the design's (10 s clinical, 20 s nihss).
     episode : int
         Episode index, written in the ``episode`` column and mixed into the seed.
     schedule : Schedule
         ``PolicySchedule``, ``RandomSchedule``, ``FixedSchedule`` or ``EpsilonGreedySchedule``.
-    abstraction : Abstraction
-        The rating thresholds.
+    abstraction : str or abstraction, optional
+        What rates the blocks: a name of :data:`sims.episode.designs.DESIGNS` (``"clinical"``,
+        ``"nihss"``), an instance (:class:`sims.clinical.ClinicalAbstraction`,
+        :class:`sims.abstraction.Abstraction`, with its own thresholds), or ``None``: the design
+        whose abstraction has the spec's state shape (the default spec's: ``"clinical"``).
     max_failures : int
         Diverged blocks tolerated before the episode ends.
+    rest_between_blocks : float, optional
+        Supported rest between two block slots, s (:func:`low_layer.probe.supported_rest`; 0: none);
+        ``None``: the design's (60 s clinical, none for nihss).
     """
 
     blocks: int = 10
     seed: int = 0
     patient: Any = "moderate"
-    block_duration: float = 20.0
+    block_duration: float | None = None
     episode: int = 0
     schedule: Any = field(default_factory=RandomSchedule)
-    abstraction: Abstraction = field(default_factory=Abstraction)
+    abstraction: Any = None
     max_failures: int = 3
+    rest_between_blocks: float | None = None
 
     def __post_init__(self) -> None:
         if int(self.blocks) < 0:
             raise EpisodeError(f"EpisodeConfig.blocks: must be >= 0, got {self.blocks}")
-        if not float(self.block_duration) > 0:
+        if self.block_duration is not None and not float(self.block_duration) > 0:
             raise EpisodeError(f"EpisodeConfig.block_duration: must be > 0, got {self.block_duration}")
         if int(self.max_failures) < 0:
             raise EpisodeError(f"EpisodeConfig.max_failures: must be >= 0, got {self.max_failures}")
+        rest = self.rest_between_blocks
+        if rest is not None and not (isinstance(rest, int | float) and math.isfinite(rest) and rest >= 0):
+            raise EpisodeError(f"EpisodeConfig.rest_between_blocks: must be a number >= 0 s, got {rest!r}")
+        if isinstance(self.abstraction, str):
+            from sims.episode.designs import design_named
+
+            try:
+                design_named(self.abstraction)
+            except ValueError as exc:
+                raise EpisodeError(f"EpisodeConfig.abstraction: {exc}") from None
+        elif self.abstraction is not None and not callable(getattr(self.abstraction, "rate", None)):
+            raise EpisodeError(
+                f"EpisodeConfig.abstraction: expected a name or an abstraction, got {type(self.abstraction).__name__}"
+            )
         for name in ("choose", "check", "describe"):
             if not callable(getattr(self.schedule, name, None)):
                 raise EpisodeError(f"EpisodeConfig.schedule: {type(self.schedule).__name__} has no {name}() method")
@@ -101,12 +122,13 @@ class BlockSummary:
     block : int
     strategy, controller : str
     status : str
-        ``"ok"``, ``"safety_stop"`` or ``"diverged"``.
+        ``"ok"``, ``"safety_stop"`` or ``"diverged"`` (of a supported rest in the slot: of its hold).
     state, next_state : (int, int, int)
     actions : (int, int)
     rewards : (float, float, float)
     features : dict of str to float
-        See :meth:`sims.abstraction.Abstraction.features`.
+        The rating's continuous quantities (the abstraction's ``features``; of a supported rest, its
+        ``rest_features``).
     metrics : dict of str to float
         The low layer's block metrics.
     t_start, t_end : float

@@ -19,7 +19,7 @@ per-block table (:mod:`sims.episode.rows`) and the schedules (:mod:`sims.schedul
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ from sims.episode.config import BlockSummary, EpisodeConfig, EpisodeEvent, Episo
 from sims.episode.outcome import StepOutcome
 from sims.episode.rows import recording_extra, summary_table, transitions_frame
 from sims.episode.setup import default_policy_path, default_spec_path, prepare
-from sims.episode.stepper import EpisodeStepper, steps
+from sims.episode.stepper import EpisodeStepper
 from sims.schedules import EpsilonGreedySchedule, FixedSchedule, PolicySchedule, RandomSchedule, Schedule
 
 __all__ = [
@@ -44,8 +44,10 @@ __all__ = [
     "Schedule",
     "default_policy_path",
     "default_spec_path",
+    "drive",
     "prepare",
     "run_episode",
+    "steps",
     "summary_table",
 ]
 
@@ -91,6 +93,8 @@ def run_episode(
         the abstraction's, or the schedule does not fit it.
     """
     stepper = EpisodeStepper(config, spec)
+    model = stepper.model
+    assert model is not None  # a stepper on a spec
     observers: list[Callable[[StepOutcome], None]] = []
     recorder = bar = None
     try:
@@ -101,11 +105,11 @@ def run_episode(
                 recording,
                 recording_id=f"episode-{config.episode}-seed-{config.seed}",
                 metadata=stepper.metadata(),
-                spec=camdp_to_dict(stepper.model),
+                spec=camdp_to_dict(model),
                 policy=config.schedule.describe(),
                 replace=replace_recording,
             )
-            observers.append(functools.partial(_record, recorder, stepper.model))
+            observers.append(functools.partial(_record, recorder, model))
         if progress:
             from tqdm import tqdm
 
@@ -141,11 +145,13 @@ def run_episode(
 
 
 def _record(recorder: Any, model: CaMDP, out: StepOutcome) -> None:
-    """Observer: log a block's trace, events and (unless it diverged) its transition row."""
-    trace, s = out.result.trace, out.summary
-    if not recorder.geometry_logged:
-        recorder.log_geometry(_scene_model(), tuple(trace.body_names))
-    recorder.log_trace(trace, s.t_start)
+    """Observer: log a block's trace (a supported rest has none), events and (unless it diverged) its row."""
+    s = out.summary
+    if out.result is not None:
+        trace = out.result.trace
+        if not recorder.geometry_logged:
+            recorder.log_geometry(_scene_model(), tuple(trace.body_names))
+        recorder.log_trace(trace, s.t_start)
     recorder.log_events([(e.time, e.level, e.message) for e in out.events])
     if out.row is None:
         recorder.flush()
@@ -160,3 +166,50 @@ def _scene_model() -> Any:
     from low_layer.model import load_model
 
     return load_model()
+
+
+def steps(
+    stepper: EpisodeStepper,
+    *,
+    choose: Callable[[EpisodeStepper], tuple[int, int]] | None = None,
+    patient: Callable[[EpisodeStepper], Any] | None = None,
+) -> Iterator[StepOutcome]:
+    """Step an episode to its end, yielding each slot's outcome (nothing is kept between slots).
+
+    A consumer that keeps only what it needs (rows, summaries) runs in the memory of one block,
+    however many blocks the episode has: an outcome holds its block's whole trace. ``choose`` and
+    ``patient`` as in :func:`drive`.
+    """
+    while not stepper.done:
+        a0, a1 = stepper.scheduled_actions() if choose is None else choose(stepper)
+        yield stepper.step(a0, a1, patient=None if patient is None else patient(stepper))
+
+
+def drive(
+    stepper: EpisodeStepper,
+    *,
+    choose: Callable[[EpisodeStepper], tuple[int, int]] | None = None,
+    patient: Callable[[EpisodeStepper], Any] | None = None,
+    observers: Iterable[Callable[[StepOutcome], None]] = (),
+) -> list[StepOutcome]:
+    """Step an episode to its end; returns every slot's outcome (with its trace: for short episodes).
+
+    Parameters
+    ----------
+    stepper : EpisodeStepper
+        Reset (or fresh); stepped until :attr:`EpisodeStepper.done`.
+    choose : callable, optional
+        ``choose(stepper) -> (a0, a1)`` before each block (a per-block policy); default the config's
+        schedule (:meth:`EpisodeStepper.scheduled_actions`).
+    patient : callable, optional
+        ``patient(stepper) -> PatientParams or None`` before each block (``None``: unchanged).
+    observers : iterable of callable
+        Each is called with every :class:`StepOutcome`, in order (the recorder, a progress bar).
+    """
+    observers = tuple(observers)
+    outcomes: list[StepOutcome] = []
+    for out in steps(stepper, choose=choose, patient=patient):
+        for observe in observers:
+            observe(out)
+        outcomes.append(out)
+    return outcomes

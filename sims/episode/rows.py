@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from high_layer.joint import state_index
-from high_layer.model import CaMDP
+from high_layer.model import CaMDP, Labels
 from high_layer.transitions.schema import COLUMN_DTYPES, TRANSITION_COLUMNS, TransitionRecord, empty_transitions
 from sims.episode.config import EpisodeResult
 
@@ -43,9 +43,9 @@ def block_end(result: Any, t0: float) -> float:
     return t0 + float(result.duration)
 
 
-def state_text(model: CaMDP, s: tuple[int, int, int]) -> str:
+def state_text(labels: Labels, s: tuple[int, int, int]) -> str:
     """An abstract state with its labels, for event messages: ``(s0, ss, s1) (S0 label; Ss label; S1 label)``."""
-    lab = model.labels
+    lab = labels
     return f"{s} ({lab.S0[s[0]]}; {lab.Ss[s[1]]}; {lab.S1[s[2]]})"
 
 

@@ -1,10 +1,16 @@
-"""The randomness of an episode: one seed sequence, a schedule generator and a seed per block.
+"""The randomness of an episode: one seed sequence, a schedule generator and a seed per block slot.
 
-``SeedSequence([seed, episode])`` spawns two children. The first seeds the schedule's generator
-(the exploration draws of :mod:`sims.schedules`); the second gives block ``b`` the seed
+``SeedSequence([seed, episode])`` spawns four children. The first seeds the schedule's generator
+(the exploration draws of :mod:`sims.schedules`); the second gives block slot ``b`` the seed
 ``generate_state(b + 1)[b]`` (a 32-bit word), which :func:`low_layer.run_block` (or the model
-backend's generator) uses. Every block slot has its own seed, diverged blocks included: no seed is
-ever reused by a retry.
+backend's generator) uses, and which a supported rest in that slot uses instead; the third gives
+the supported rest before slot ``b`` its seed the same way; the fourth seeds the session-start
+probe. Every block slot has its own seed, diverged blocks included: no seed is ever reused by a
+retry. (Spawning four children instead of two leaves the first two, and so every block seed, as
+they were.)
+
+A driver with seeds of its own (a trial's course, an exploration session) gives the stepper any
+object with the methods of :class:`SeedSource`.
 
 The seed of block ``b`` is computed on demand in O(1), without the list of the words before it:
 word ``b`` of :meth:`numpy.random.SeedSequence.generate_state` depends only on the pool word
@@ -18,11 +24,11 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Final
+from typing import Final, Protocol
 
 import numpy as np
 
-__all__ = ["EpisodeSeeds", "block_seed"]
+__all__ = ["EpisodeSeeds", "SeedSource", "block_seed"]
 
 # numpy SeedSequence.generate_state constants (numpy/random/bit_generator.pyx)
 _INIT_B: Final = 0x8B51F9DD
@@ -55,6 +61,30 @@ def block_seed(seq: np.random.SeedSequence, block: int) -> int:
     return value ^ (value >> _XSHIFT)
 
 
+class SeedSource(Protocol):
+    """Where an episode's seeds come from (:class:`EpisodeSeeds`, or a driver's own)."""
+
+    def schedule_rng(self) -> np.random.Generator:
+        """A fresh generator for the schedule."""
+        ...
+
+    def block_seed(self, block: int) -> int:
+        """The seed of the block run in slot ``block``."""
+        ...
+
+    def slot_rest_seed(self, block: int) -> int:
+        """The seed of a supported rest run in slot ``block`` (the patient's rest action)."""
+        ...
+
+    def rest_seed(self, block: int) -> int:
+        """The seed of the supported rest between slot ``block - 1`` and slot ``block``."""
+        ...
+
+    def probe_seed(self) -> int:
+        """The seed of the session-start probe (non-negative, below ``2**31 - 3``)."""
+        ...
+
+
 @dataclass(frozen=True)
 class EpisodeSeeds:
     """Seeds of one episode, from its ``seed`` and ``episode`` index.
@@ -71,9 +101,8 @@ class EpisodeSeeds:
     episode: int
 
     @functools.cached_property
-    def _children(self) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
-        schedule, blocks = np.random.SeedSequence([int(self.seed), int(self.episode)]).spawn(2)
-        return schedule, blocks
+    def _children(self) -> tuple[np.random.SeedSequence, ...]:
+        return tuple(np.random.SeedSequence([int(self.seed), int(self.episode)]).spawn(4))
 
     def schedule_rng(self) -> np.random.Generator:
         """A fresh generator for the schedule (the first child of the sequence)."""
@@ -82,3 +111,15 @@ class EpisodeSeeds:
     def block_seed(self, block: int) -> int:
         """The seed of block slot ``block`` (the second child's word ``block``)."""
         return block_seed(self._children[1], block)
+
+    def slot_rest_seed(self, block: int) -> int:
+        """The seed of a supported rest in slot ``block``: the slot's own seed (one thing runs in a slot)."""
+        return self.block_seed(block)
+
+    def rest_seed(self, block: int) -> int:
+        """The seed of the supported rest before slot ``block`` (the third child's word ``block``)."""
+        return block_seed(self._children[2], block)
+
+    def probe_seed(self) -> int:
+        """The seed of the session-start probe (the fourth child's first word, 31 bits less 3)."""
+        return int(self._children[3].generate_state(1, dtype=np.uint32)[0]) % (2**31 - 3)

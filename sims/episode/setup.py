@@ -1,8 +1,9 @@
 """Setting an episode up: the shipped spec and policy, the checked spec, the patient, the start state.
 
 Everything :class:`sims.episode.stepper.EpisodeStepper` does before the first block (the seeds are
-:mod:`sims.episode.seeds`); the public names are re-exported from :mod:`sims.episode.loop`. The low
-layer (MuJoCo) is imported only inside :func:`prepare` and :func:`patient_info`.
+:mod:`sims.episode.seeds`, the named abstractions :mod:`sims.episode.designs`); the public names are
+re-exported from :mod:`sims.episode.loop`. The low layer (MuJoCo) is imported only inside
+:func:`prepare` and :func:`patient_info`.
 """
 
 from __future__ import annotations
@@ -10,44 +11,107 @@ from __future__ import annotations
 import dataclasses
 import importlib.metadata
 import platform
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
-from high_layer.model import CaMDP
+from high_layer.model import CaMDP, Labels
 from high_layer.spec import load_camdp
-from sims.abstraction import Abstraction
+from sims.episode.actions import REST, is_rest
 from sims.episode.config import EpisodeConfig, EpisodeError
+from sims.episode.designs import DEFAULT_DESIGN, DESIGNS, EpisodeDesign, design_for_shape, design_named, design_of
 
 __all__ = [
+    "Setting",
     "default_policy_path",
     "default_spec_path",
     "episode_metadata",
     "patient_info",
     "prepare",
+    "resolve_setting",
     "resolve_spec",
     "start_state",
 ]
 
-_DATA: Final = Path(__file__).resolve().parents[1] / "data"
+#: The design whose start state and session times a spec of no registered shape gets (a model
+#: simulator's small spec): the NIHSS-like start ``(0, score, 0)`` clipped to the spec, as before designs.
+_FALLBACK: Final = "nihss"
 
 
 def default_spec_path() -> Path:
-    """The shipped rehabilitation CaMDP spec, ``sims/data/rehab_camdp.json``."""
-    return _DATA / "rehab_camdp.json"
+    """The shipped spec of the default design (:data:`sims.episode.designs.DEFAULT_DESIGN`)."""
+    return DESIGNS[DEFAULT_DESIGN].spec_path
 
 
 def default_policy_path() -> Path:
-    """The shipped default policy (best decentralized policy of the default spec), ``sims/data/default_policy.json``."""
-    return _DATA / "default_policy.json"
+    """The shipped policy of the default design (the best decentralized policy of its spec)."""
+    return DESIGNS[DEFAULT_DESIGN].policy_path
 
 
-def resolve_spec(spec: CaMDP | str | Path | None) -> CaMDP:
-    """The CaMDP itself, the spec file at a path, or the shipped spec for ``None``."""
+def resolve_spec(spec: CaMDP | str | Path | None, abstraction: Any = None) -> CaMDP:
+    """The CaMDP itself, the spec file at a path, or for ``None`` the shipped spec of ``abstraction``'s design.
+
+    ``abstraction`` is a :class:`~sims.episode.config.EpisodeConfig`'s: a design name, an instance
+    of a design's abstraction, or ``None`` (the default design).
+    """
     if spec is None:
-        return load_camdp(default_spec_path())
+        design = _named_design(abstraction)
+        return load_camdp((design or DESIGNS[DEFAULT_DESIGN]).spec_path)
     if isinstance(spec, CaMDP):
         return spec
     return load_camdp(spec)
+
+
+def _named_design(abstraction: Any) -> EpisodeDesign | None:
+    if abstraction is None:
+        return DESIGNS[DEFAULT_DESIGN]
+    if isinstance(abstraction, str):
+        try:
+            return design_named(abstraction)
+        except ValueError as exc:
+            raise EpisodeError(f"EpisodeConfig.abstraction: {exc}") from None
+    return design_of(abstraction)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What an episode's configuration resolves to against its spec.
+
+    Attributes
+    ----------
+    abstraction : object
+        The abstraction instance that rates the blocks.
+    design : EpisodeDesign or None
+        Its named design (``None`` for an abstraction of no registered class).
+    block_duration, rest_between_blocks : float
+        Seconds per block and of the supported rest between blocks (the config's, else the design's).
+    """
+
+    abstraction: Any
+    design: EpisodeDesign | None
+    block_duration: float
+    rest_between_blocks: float
+
+
+def resolve_setting(config: EpisodeConfig, shape: tuple[int, int, int]) -> Setting:
+    """The abstraction, design and session times of ``config`` for a spec of state ``shape``.
+
+    ``config.abstraction``: a name (its design), an instance (its class's design), or ``None``: the
+    design whose abstraction rates into ``shape``, else :data:`_FALLBACK`. Unset block duration
+    and rest come from the design.
+    """
+    value = config.abstraction
+    design: EpisodeDesign | None
+    if value is None or isinstance(value, str):
+        design = (design_for_shape(shape) or DESIGNS[_FALLBACK]) if value is None else _named_design(value)
+        assert design is not None
+        abstraction = design.make()
+    else:
+        design, abstraction = design_of(value), value
+    times = design or DESIGNS[_FALLBACK]
+    duration = times.block_duration if config.block_duration is None else float(config.block_duration)
+    rest = times.rest_between_blocks if config.rest_between_blocks is None else float(config.rest_between_blocks)
+    return Setting(abstraction, design, duration, rest)
 
 
 def patient_info(patient: Any) -> tuple[str, int | None, dict[str, Any]]:
@@ -77,67 +141,87 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def prepare(config: EpisodeConfig, spec: CaMDP | str | Path | None = None) -> tuple[Any, CaMDP]:
+def check_labels(labels: Labels, abstraction: Any) -> None:
+    """Check that the ``A0`` labels are low-layer strategies or the rest, the ``A1`` labels controllers.
+
+    Raises ``EpisodeError`` naming the labels that are neither. (Imports the low layer.)
+    """
+    import low_layer as low
+
+    unknown = [a for a in labels.A0 if a not in low.STRATEGIES and not is_rest(a)]
+    unknown += [a for a in labels.A1 if a not in low.CONTROLLERS]
+    if unknown:
+        raise EpisodeError(
+            f"spec: action labels {unknown} are not low-layer strategies ({', '.join(low.STRATEGIES)}), "
+            f"the supported rest ({REST!r}) or controllers ({', '.join(low.CONTROLLERS)})"
+        )
+
+
+def prepare(config: EpisodeConfig, spec: CaMDP | str | Path | None = None) -> tuple[Any, CaMDP, Setting]:
     """Import the low layer and check that the spec fits it, the abstraction and the schedule.
 
     Returns
     -------
     low_layer : module
     model : CaMDP
-        The resolved spec.
+        The resolved spec (for ``None``: the shipped spec of the config's abstraction).
+    setting : Setting
+        The resolved abstraction and session times.
 
     Raises
     ------
     EpisodeError
-        If the spec's actions are not low-layer strategies/controllers, its state shape differs from
-        the abstraction's, or the schedule does not fit it.
+        If the spec's actions are not low-layer strategies/controllers (or the rest), its state shape
+        differs from the abstraction's, or the schedule does not fit it.
     """
     import low_layer as low  # the physics: imported here so that this module loads without MuJoCo
 
-    model = resolve_spec(spec)
-    if model.state_shape != config.abstraction.state_shape:
+    model = resolve_spec(spec, config.abstraction)
+    setting = resolve_setting(config, model.state_shape)
+    if model.state_shape != setting.abstraction.state_shape:
         raise EpisodeError(
-            f"spec: state shape {model.state_shape} differs from the abstraction's {config.abstraction.state_shape}"
+            f"spec: state shape {model.state_shape} differs from the abstraction's {setting.abstraction.state_shape}"
         )
-    unknown = [a for a in model.labels.A0 if a not in low.STRATEGIES]
-    unknown += [a for a in model.labels.A1 if a not in low.CONTROLLERS]
-    if unknown:
-        raise EpisodeError(
-            f"spec: action labels {unknown} are not low-layer strategies ({', '.join(low.STRATEGIES)}) "
-            f"or controllers ({', '.join(low.CONTROLLERS)})"
-        )
+    check_labels(model.labels, setting.abstraction)
     config.schedule.check(model)
-    return low, model
+    return low, model, setting
 
 
-def start_state(
-    abstraction: Abstraction, nihss_motor_arm: int | None, shape: tuple[int, int, int]
-) -> tuple[int, int, int]:
+def start_state(abstraction: Any, nihss_motor_arm: int | None, shape: tuple[int, int, int]) -> tuple[int, int, int]:
     """The abstract state before the first block, clipped to a spec's state ``shape``.
 
-    :meth:`Abstraction.initial_state`: fresh, the patient's NIHSS-like motor-arm score (2 when
-    unknown), low assistance; each factor clipped to ``0 .. shape[k] - 1`` (a no-op for the
-    abstraction's own shape; a model-simulator spec may be smaller).
+    The abstraction's ``initial_state``: for the NIHSS-like one fresh, the patient's motor-arm
+    score (2 when unknown), low assistance; for the clinical one full participation expected, fresh,
+    no assistance, the impairment its probe rated. Each factor is clipped to ``0 .. shape[k] - 1``
+    (a no-op for the abstraction's own shape; a model-simulator spec may be smaller).
     """
     s = abstraction.initial_state(nihss_motor_arm)
     return (min(s[0], shape[0] - 1), min(s[1], shape[1] - 1), min(s[2], shape[2] - 1))
 
 
 def episode_metadata(
-    config: EpisodeConfig, model: CaMDP, patient: tuple[str, int | None, dict[str, Any]]
+    config: EpisodeConfig,
+    labels: Labels,
+    patient: tuple[str, int | None, dict[str, Any]],
+    setting: Setting,
+    probe: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The JSON-able description of an episode written into its recording (``/meta``)."""
+    abstraction = setting.abstraction
     return {
         "episode": int(config.episode),
         "seed": int(config.seed),
         "blocks": int(config.blocks),
-        "block_duration": float(config.block_duration),
+        "block_duration": setting.block_duration,
+        "rest_between_blocks": setting.rest_between_blocks,
         "patient": patient[0],
         "patient_nihss_motor_arm": patient[1],
         "patient_params": patient[2],
         "schedule": config.schedule.describe(),
-        "abstraction": dataclasses.asdict(config.abstraction),
+        "abstraction_name": None if setting.design is None else setting.design.name,
+        "abstraction": dataclasses.asdict(abstraction),
+        "probe": probe,
         "max_failures": int(config.max_failures),
-        "labels": {**config.abstraction.state_labels(), "A0": model.labels.A0, "A1": model.labels.A1},
+        "labels": {**abstraction.state_labels(), "A0": labels.A0, "A1": labels.A1},
         "versions": _versions(),
     }

@@ -1,65 +1,102 @@
 """One episode stepper: ``reset(seed) -> state`` and ``step(a0, a1) -> StepOutcome``, for every driver.
 
 :func:`sims.episode.loop.run_episode` (a loop with the recorder and the progress bar as observers),
-:class:`sims.parallel_env.RehabParallelEnv` (the agents choose from outside) and the campaign's
-model simulator (:func:`sims.campaign.episode.model_episode`, the :class:`ModelBackend`) all drive
-this one class, so that the block step, its seeds, the divergence policy, the start state and the
-reward rule are defined once.
+:class:`sims.parallel_env.RehabParallelEnv` (the agents choose from outside), the campaign's
+model simulator (:func:`sims.campaign.episode.model_episode`, the :class:`ModelBackend`), a virtual
+trial's course (:func:`sims.trial.course.course_steps`) and an exploration session
+(:mod:`sims.exploration.session`) all drive this one class, so that the block step, its seeds, the
+rests, the probe, the divergence policy, the start state and the reward rule are defined once.
+
+A session
+---------
+:meth:`EpisodeStepper.reset` starts it. For an abstraction that rates the impairment from the
+unassisted probe (one with ``with_probe``: :class:`~sims.clinical.ClinicalAbstraction`) the physics
+backend first runs the probe (:func:`low_layer.probe.run_probe`, seed
+:meth:`~sims.episode.seeds.SeedSource.probe_seed`) on the patient where the carried state left
+it, unless the driver gives its own (``probe=``); the blocks are then rated by
+``abstraction.with_probe(probe)``, and the start state is its ``initial_state`` (for the NIHSS-like
+abstraction: the probe's NIHSS estimate, else the preset's score).
 
 A step
 ------
-1. The block slot ``b`` gets its own seed, :meth:`EpisodeSeeds.block_seed` (``b`` counts every
-   slot, diverged ones included: a retry never reuses a seed).
-2. The backend simulates the block from the current abstract state and the carried physical state
-   (:class:`PhysicsBackend`: :func:`low_layer.run_block` rated by the config's abstraction;
-   :class:`ModelBackend`: the CaMDP's own factors).
-3. Divergence policy: a ``"diverged"`` block is a simulation failure, not patient behaviour. It gives
+1. The block slot ``b`` gets its own seed, :meth:`~sims.episode.seeds.SeedSource.block_seed`
+   (``b`` counts every slot, diverged ones included: a retry never reuses a seed).
+2. The backend simulates the slot from the current abstract state and the carried physical state:
+   :class:`PhysicsBackend`: a :func:`low_layer.run_block` block rated by the abstraction, or, when
+   ``a0`` is the supported rest (:data:`sims.episode.actions.REST`), a supported rest of the
+   block's duration (:func:`low_layer.probe.supported_rest`, seed ``slot_rest_seed(b)``) rated by
+   the abstraction's ``rate_rest``; :class:`ModelBackend`: the CaMDP's own factors (there the rest
+   is an action like any other).
+3. Divergence policy: a ``"diverged"`` slot is a simulation failure, not patient behaviour. It gives
    no transition row, leaves the abstract and the physical state as they were before it (the next
    slot starts from there, with its own seed) and counts as a failure; after more than
    ``config.max_failures`` failures the episode ends (``ended == "too_many_failures"``). A
    ``"safety_stop"`` block is a real outcome: rated, recorded, and logged as a ``WARN`` event.
-4. The global reward combines ``(r0, rs, r1)`` by the spec's rule (:func:`sims.episode.outcome.combined_reward`); a
-   diverged block's reward is 0.
-5. The episode is over after ``config.blocks`` slots or too many failures.
+4. The global reward combines ``(r0, rs, r1)`` by the spec's rule
+   (:class:`high_layer.model.RewardRule`); a diverged block's reward is 0.
+5. The episode is over after ``config.blocks`` slots or too many failures. If another slot
+   follows, a supported rest between blocks is due (``rest_between_blocks`` s, seed
+   ``rest_seed(b + 1)``; physics only), whatever the slot gave: it runs at the start of the next
+   step, with that step's patient, or earlier by :meth:`EpisodeStepper.rest_before_next` (a driver
+   that decides on the rested patient).
 
-For a virtual-trial session
----------------------------
-A session drives the stepper with its own per-block policy and may change the patient between
-blocks (the recovery model of :mod:`low_layer.patient.recovery`):
-
-- ``step(a0, a1, patient=params)`` runs this block and the following ones with ``params`` while the
+Drivers with their own per-block policy, patient and seeds
+----------------------------------------------------------
+- ``step(a0, a1, patient=params)`` runs this slot and the following ones with ``params`` while the
   carried physical state (fatigue, slacking, the controllers' adaptation, the arm's pose) goes on;
-- ``reset(seed, episode, carry=state, nihss_motor_arm=score)`` starts a session from the physical
-  state the previous one left (``outcome.result.final_state``, or a rested one) and from a probe's
-  clinical score instead of the preset's;
-- ``set_carry(state)`` replaces the carried physical state between blocks (e.g. after a supported
-  rest, :func:`low_layer.probe.supported_rest`); the next block starts from it.
+- ``step_jobs(a0, a1)`` is the same step as a generator that yields the slot's
+  :class:`low_layer.BlockJob` and is sent its result (lockstep groups run many with
+  :func:`low_layer.run_blocks`);
+- ``reset(seed, episode, carry=state, patient=params, probe=score, seeds=source, state=s)`` starts a
+  session from the physical state the previous one left, with the driver's seed source
+  (:class:`~sims.episode.seeds.SeedSource`), its probe and, if given, its abstract start state;
+- ``set_carry(state)`` replaces the carried physical state between blocks; the next block starts
+  from it.
 
-:func:`drive` is the loop with callbacks::
+A stepper may name its actions by labels instead of a spec (``labels=``, physics backend only):
+the trial's policies and the exploration designs choose among low-layer names, not a CaMDP's;
+such a stepper combines rewards by the product rule and has no schedule.
+
+:func:`sims.episode.loop.drive` is the loop with callbacks::
 
     stepper = EpisodeStepper(config)
-    stepper.reset(seed=cohort_seed, episode=session, carry=arm_state, nihss_motor_arm=probe_score)
+    stepper.reset(seed=cohort_seed, episode=session, carry=arm_state, probe=probe)
     outcomes = drive(stepper, choose=lambda st: policy(st.state), patient=lambda st: recovered(st.block))
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable, Iterator
+import time
+from collections.abc import Generator
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
-from high_layer.model import CaMDP
-from sims.episode.backends import BlockBackend, BlockRun, ModelBackend, PhysicsBackend
-from sims.episode.config import BlockSummary, EpisodeConfig, EpisodeError, EpisodeEvent
-from sims.episode.outcome import Ended, StepOutcome, combined_reward
-from sims.episode.rows import state_text, transition_row
-from sims.episode.seeds import EpisodeSeeds
-from sims.episode.setup import episode_metadata, patient_info, prepare, resolve_spec, start_state
+from high_layer.model import CaMDP, Labels, RewardRule
+from sims.episode.actions import action_index, rest_index
+from sims.episode.backends import BlockBackend, ModelBackend, PhysicsBackend, run_jobs
+from sims.episode.config import EpisodeConfig, EpisodeError, EpisodeEvent
+from sims.episode.outcome import Ended, StepOutcome, rate_slot
+from sims.episode.rows import state_text
+from sims.episode.seeds import EpisodeSeeds, SeedSource
+from sims.episode.setup import (
+    check_labels,
+    episode_metadata,
+    patient_info,
+    prepare,
+    resolve_setting,
+    resolve_spec,
+    start_state,
+)
 
-__all__ = ["EpisodeStepper", "drive", "steps"]
+__all__ = ["EpisodeStepper", "rates_from_probe"]
+
+
+def rates_from_probe(abstraction: Any) -> bool:
+    """Whether ``abstraction`` rates the impairment from the session's probe (it has ``with_probe``)."""
+    return callable(getattr(abstraction, "with_probe", None))
 
 
 class EpisodeStepper:
@@ -68,37 +105,55 @@ class EpisodeStepper:
     Parameters
     ----------
     config : EpisodeConfig
-        Blocks, seed, episode index, patient, block duration, abstraction, schedule (used only by
-        :meth:`scheduled_actions`), ``max_failures``.
+        Blocks, seed, episode index, patient, block duration, rest between blocks, abstraction,
+        schedule (used only by :meth:`scheduled_actions`), ``max_failures``.
     spec : CaMDP or path, optional
-        The CaMDP naming the actions; default the shipped spec.
+        The CaMDP naming the actions; default the shipped spec of the config's abstraction.
     backend : {"mujoco", "model"}
-        ``"mujoco"``: the low layer (the spec's actions must be its strategies and controllers, its
-        state shape the abstraction's); ``"model"``: sample the spec's own factors.
+        ``"mujoco"``: the low layer (the spec's actions must be its strategies, the rest, and its
+        controllers; its state shape the abstraction's); ``"model"``: sample the spec's own factors.
+    labels : high_layer.model.Labels, optional
+        Instead of a spec (``"mujoco"`` only): the action labels (``A0`` strategies or the rest,
+        ``A1`` controllers) and state labels (of the abstraction's shape).
+    start : bool
+        Start the first episode now (:meth:`reset` with the config's seeds; for the clinical
+        abstraction that runs the probe). ``False``: a driver that starts every session itself
+        (with its own probe) calls :meth:`reset` before the first step.
 
     Attributes
     ----------
-    model : CaMDP
-        The resolved spec.
+    model : CaMDP or None
+        The resolved spec (``None`` for a stepper on labels).
+    labels : Labels
+    setting : sims.episode.setup.Setting
+        The resolved abstraction, design, block duration and rest between blocks.
     backend : BlockBackend
     patient_info : (str, int or None, dict)
         The config's patient: name, NIHSS motor-arm score, parameters.
     seed, episode : int
-        Of the current episode (:meth:`reset`); ``seeds`` is their :class:`EpisodeSeeds` and
-        ``rng`` the schedule's generator.
+        Of the current episode (:meth:`reset`); ``seeds`` is its seed source and ``rng`` the
+        schedule's generator.
+    probe : ProbeScore or None
+        The session's probe (run at :meth:`reset` or given there).
+    rater : object
+        The abstraction that rates this session's slots (``abstraction.with_probe(probe)`` if it
+        rates from the probe).
     state : (int, int, int)
         The abstract state the next block starts from.
     block : int
         The next block slot's index (slots run so far).
     failures, transitions : int
-        Diverged blocks and transition rows so far.
+        Diverged slots and transition rows so far.
     t : float
-        Episode time, s.
+        Episode time, s (blocks and rests).
     carry : object
         The physical state the next block starts from (``None``: a fresh patient at rest).
     ended : {"completed", "too_many_failures"} or None
         Why the episode is over (:attr:`done`). These are read-only for drivers: change them only
         through :meth:`reset`, :meth:`step` and :meth:`set_carry`.
+    timing : dict of str to float
+        Wall seconds spent, over the stepper's life, in ``"rests"``, ``"probes"`` and rating
+        (``"abstraction"``).
 
     Raises
     ------
@@ -112,21 +167,54 @@ class EpisodeStepper:
         spec: CaMDP | str | Path | None = None,
         *,
         backend: Literal["mujoco", "model"] = "mujoco",
+        labels: Labels | None = None,
+        start: bool = True,
     ) -> None:
         self.config = config
+        self.model: CaMDP | None
         self.backend: BlockBackend
-        if backend == "mujoco":
-            low, self.model = prepare(config, spec)
-            self.backend = PhysicsBackend(low, self.model, config.abstraction)
-        elif backend == "model":
-            self.model = resolve_spec(spec)
+        if backend not in ("mujoco", "model"):
+            raise EpisodeError(f"EpisodeStepper.backend: expected 'mujoco' or 'model', got {backend!r}")
+        if labels is not None:
+            if backend != "mujoco" or spec is not None:
+                raise EpisodeError("EpisodeStepper: labels= replaces the spec, with the 'mujoco' backend only")
+            import low_layer as low
+
+            self.model, self.labels = None, labels
+            shape = (len(labels.S0), len(labels.Ss), len(labels.S1))
+            self.setting = resolve_setting(config, shape)
+            if shape != self.setting.abstraction.state_shape:
+                raise EpisodeError(
+                    f"labels: state shape {shape} differs from the abstraction's {self.setting.abstraction.state_shape}"
+                )
+            check_labels(labels, self.setting.abstraction)
+            self.backend = PhysicsBackend(low, labels)
+        elif backend == "mujoco":
+            low, self.model, self.setting = prepare(config, spec)
+            self.labels = self.model.labels
+            self.backend = PhysicsBackend(low, self.labels)
+        else:
+            self.model = resolve_spec(spec, config.abstraction)
+            self.labels = self.model.labels
+            self.setting = resolve_setting(config, self.model.state_shape)
             config.schedule.check(self.model)
             self.backend = ModelBackend(self.model)
-        else:
-            raise EpisodeError(f"EpisodeStepper.backend: expected 'mujoco' or 'model', got {backend!r}")
+        self._run_block = self.backend.low.run_block if isinstance(self.backend, PhysicsBackend) else None
+        self.shape = (len(self.labels.S0), len(self.labels.Ss), len(self.labels.S1))
+        self.rule = RewardRule.PRODUCT if self.model is None else self.model.reward
+        self.rest_action = rest_index(self.labels.A0)
         self.patient_info = patient_info(config.patient)
-        self._patient: Any = config.patient
-        self.reset()
+        self.timing = dict.fromkeys(("rests", "probes", "abstraction"), 0.0)
+        self.ended: Ended | None = None
+        self._started, self._rest_due = False, False
+        self._pending: list[EpisodeEvent] = []
+        if start:
+            self.reset()
+
+    @property
+    def abstraction(self) -> Any:
+        """The configured abstraction (before a probe rated the impairment)."""
+        return self.setting.abstraction
 
     # -- the episode ----------------------------------------------------------------------
     def reset(
@@ -136,6 +224,10 @@ class EpisodeStepper:
         *,
         carry: Any = None,
         nihss_motor_arm: int | None = None,
+        patient: Any = None,
+        probe: Any = None,
+        seeds: SeedSource | None = None,
+        state: tuple[int, int, int] | None = None,
     ) -> tuple[int, int, int]:
         """Start an episode; returns the start state ``(s0, ss, s1)``.
 
@@ -143,30 +235,49 @@ class EpisodeStepper:
         ----------
         seed, episode : int, optional
             The seed and episode index of the new episode (default: the config's). Together they
-            define all of its randomness (:class:`~sims.episode.seeds.EpisodeSeeds`).
+            define all of its randomness (:class:`~sims.episode.seeds.EpisodeSeeds`), unless ``seeds``.
         carry : LowLevelState, optional
             The physical state the first block starts from (default: a fresh patient at rest).
         nihss_motor_arm : int, optional
-            The clinical score of the start state (default: the patient's preset score).
-
-        The start state is :func:`~sims.episode.setup.start_state`: fresh, the NIHSS-like score,
-        low assistance. The patient is the config's again.
+            The clinical score of the start state (default: the probe's estimate, else the preset's).
+        patient : str or PatientParams, optional
+            The patient of this session (default: the config's).
+        probe : ProbeScore, optional
+            The session's unassisted probe; default: run it if the abstraction rates from it (physics).
+        seeds : SeedSource, optional
+            The driver's seeds (a trial course's, an exploration session's).
+        state : (int, int, int), optional
+            The abstract start state (default: the rater's ``initial_state``, clipped to the spec).
         """
         self.seed = int(self.config.seed if seed is None else seed)
         self.episode = int(self.config.episode if episode is None else episode)
-        self.seeds = EpisodeSeeds(self.seed, self.episode)
+        self.seeds: SeedSource = EpisodeSeeds(self.seed, self.episode) if seeds is None else seeds
         self.rng = self.seeds.schedule_rng()
-        nihss = self.patient_info[1] if nihss_motor_arm is None else int(nihss_motor_arm)
-        self.state = start_state(self.config.abstraction, nihss, self.model.state_shape)
+        self._patient: Any = self.config.patient if patient is None else patient
+        self.carry: Any = None
+        self.set_carry(carry)
+        abstraction = self.setting.abstraction
+        if probe is None and self.backend.takes_patient and rates_from_probe(abstraction):
+            t0 = time.perf_counter()
+            probe = self.backend.probe(self._patient, self.carry, self.seeds.probe_seed())  # type: ignore[attr-defined]
+            self.timing["probes"] += time.perf_counter() - t0
+        self.probe = probe
+        self.rater = (
+            abstraction.with_probe(probe) if probe is not None and rates_from_probe(abstraction) else abstraction
+        )
+        if nihss_motor_arm is None:
+            nihss = patient_info(patient)[1] if patient is not None else self.patient_info[1]
+            nihss_motor_arm = int(probe.nihss_motor_arm) if probe is not None else nihss
+        self.state = start_state(self.rater, nihss_motor_arm, self.shape) if state is None else _state(state)
         self.block = 0
         self.failures = 0
         self.transitions = 0
         self.t = 0.0
-        self.carry: Any = None
-        self.set_carry(carry)
         self.prev_actions: tuple[int, int] | None = None
-        self._patient = self.config.patient
-        self.ended: Ended | None = "completed" if int(self.config.blocks) == 0 else None
+        self._rest_due = False
+        self._pending = []
+        self.ended = "completed" if int(self.config.blocks) == 0 else None
+        self._started = True
         return self.state
 
     def set_carry(self, carry: Any) -> None:
@@ -183,8 +294,19 @@ class EpisodeStepper:
         """The episode is over: :meth:`step` raises until :meth:`reset`."""
         return self.ended is not None
 
+    @property
+    def patient(self) -> Any:
+        """The patient the next slot runs with."""
+        return self._patient
+
+    def action_index(self, strategy: str, controller: str | None = None) -> tuple[int, int]:
+        """``(a0, a1)`` of a strategy (or the rest) and a controller, by label (see :mod:`sims.episode.actions`)."""
+        return action_index(self.labels, strategy, controller)
+
     def scheduled_actions(self) -> tuple[int, int]:
         """The config's schedule's choice ``(a0, a1)`` for the current state and block (its generator)."""
+        if self.model is None:
+            raise EpisodeError("scheduled_actions: a stepper on labels has no spec to schedule on")
         a0, a1 = self.config.schedule.choose(self.state, self.block, self.rng, self.model)
         return int(a0), int(a1)
 
@@ -193,7 +315,10 @@ class EpisodeStepper:
         cfg = self.config
         if (self.seed, self.episode) != (cfg.seed, cfg.episode):
             cfg = dataclasses.replace(cfg, seed=self.seed, episode=self.episode)
-        return episode_metadata(cfg, self.model, self.patient_info)
+        probe = None
+        if self.probe is not None:
+            probe = {"fm_proxy": float(self.probe.fm_proxy), "nihss_motor_arm": int(self.probe.nihss_motor_arm)}
+        return episode_metadata(cfg, self.labels, self.patient_info, self.setting, probe)
 
     def end_event(self) -> EpisodeEvent:
         """The ``episode_end`` event (``INFO`` if completed, ``ERROR`` after too many failures)."""
@@ -208,8 +333,7 @@ class EpisodeStepper:
 
     # -- one block ------------------------------------------------------------------------
     def _check_actions(self, a0: int, a1: int) -> tuple[int, int]:
-        A0, A1 = self.model.action_shape
-        for name, a, n in (("a0", a0, A0), ("a1", a1, A1)):
+        for name, a, n in (("a0", a0, len(self.labels.A0)), ("a1", a1, len(self.labels.A1))):
             if not (isinstance(a, int | np.integer) and 0 <= int(a) < n):
                 raise EpisodeError(f"step: {name} = {a!r} is outside range({n})")
         return int(a0), int(a1)
@@ -220,9 +344,9 @@ class EpisodeStepper:
         Parameters
         ----------
         a0, a1 : int
-            Indices into the spec's ``A0`` and ``A1`` labels.
+            Indices into the ``A0`` and ``A1`` labels (:meth:`action_index` maps labels).
         patient : str or PatientParams, optional
-            Patient parameters for this block and the following ones (e.g. after a recovery
+            Patient parameters for this slot and the following ones (e.g. after a recovery
             update); the carried physical state goes on. Default: unchanged.
 
         Raises
@@ -231,140 +355,91 @@ class EpisodeStepper:
             If the episode is over, an action is out of range, or ``patient`` is given to a backend
             without a patient.
         """
-        if self.done:
-            raise EpisodeError("step: the episode is over; call reset()")
+        return run_jobs(self.step_jobs(a0, a1, patient=patient), self._run_block)
+
+    def step_jobs(self, a0: int, a1: int, *, patient: Any = None) -> Generator[Any, Any, StepOutcome]:
+        """:meth:`step` as a generator: yields the slot's ``BlockJob`` (if any), is sent its ``BlockResult``."""
+        if self.done or not self._started:
+            raise EpisodeError(f"step: the episode {'is over' if self._started else 'has not started'}; call reset()")
         a0, a1 = self._check_actions(a0, a1)
-        if patient is not None:
-            if not self.backend.takes_patient:
-                raise EpisodeError(f"step: patient given, but the {type(self.backend).__name__} has no patient")
-            self._patient = patient
-        b, t, state, labels = self.block, self.t, self.state, self.model.labels
-        strategy, controller = labels.A0[a0], labels.A1[a1]
-        events: list[EpisodeEvent] = []
+        self.rest_before_next(patient=patient)
+        b, t, state, labels = self.block, self.t, self.state, self.labels
+        events, self._pending = self._pending, []
         if self.prev_actions != (a0, a1):
             prev = self.prev_actions
             before = "start" if prev is None else f"{labels.A0[prev[0]]}/{labels.A1[prev[1]]}"
-            events.append(
-                EpisodeEvent(
-                    t,
-                    b,
-                    "policy_switch",
-                    "INFO",
-                    f"block {b}: switch {before} -> {strategy}/{controller} in state {state_text(self.model, state)}",
-                )
-            )
-        run = self.backend.run(
-            (a0, a1),
-            state,
-            carry=self.carry,
-            seed=self.seeds.block_seed(b),
-            patient=self._patient,
-            duration=float(self.config.block_duration),
-            t_start=t,
-        )
-        for time, kind, message in run.events:
+            message = f"block {b}: switch {before} -> {labels.A0[a0]}/{labels.A1[a1]} in state {self._text(state)}"
+            events.append(EpisodeEvent(t, b, "policy_switch", "INFO", message))
+        where = {"carry": self.carry, "patient": self._patient, "duration": self.setting.block_duration}
+        if a0 == self.rest_action and self.backend.takes_patient:
+            t0, physics = time.perf_counter(), cast(PhysicsBackend, self.backend)
+            run = physics.rest_slot(state, seed=self.seeds.slot_rest_seed(b), t_start=t, rater=self.rater, **where)
+            self.timing["rests"] += time.perf_counter() - t0 - run.rate_seconds
+        else:
+            seed = self.seeds.block_seed(b)
+            run = yield from self.backend.jobs((a0, a1), state, seed=seed, t_start=t, rater=self.rater, **where)
+        self.timing["abstraction"] += run.rate_seconds
+        for when, kind, message in run.events:
             level = "ERROR" if kind == "diverged" else "WARN"
-            events.append(EpisodeEvent(t + time, b, kind, level, f"block {b}: {message}"))
-        row, summary, reward = self._rate(b, (a0, a1), state, run, events)
+            events.append(EpisodeEvent(t + when, b, kind, level, f"block {b}: {message}"))
+        if run.status == "diverged":  # the divergence policy: the state before it goes on
+            self.failures += 1
+        elif run.rated:
+            self.state, self.carry = run.next_state, run.carry
+            self.transitions += 1
+        else:  # a supported rest the abstraction cannot rate: rested, no transition
+            self.carry = run.carry
+        row, summary, reward, said = rate_slot(
+            labels, self.rule, self.episode, b, (a0, a1), state, run, failures=self.failures, t_start=t
+        )
+        events.extend(said)
         self.prev_actions, self.t = (a0, a1), run.t_end
         self.block = b + 1
-        if row is None and self.failures > int(self.config.max_failures):
+        if run.status == "diverged" and self.failures > int(self.config.max_failures):
             self.ended = "too_many_failures"
         elif self.block >= int(self.config.blocks):
             self.ended = "completed"
+        else:
+            rest = self.setting.rest_between_blocks
+            self._rest_due = rest > 0 and self.backend.takes_patient
         return StepOutcome(summary, row, reward, self.failures, tuple(events), self.done, self.ended, run.result)
 
-    def _rate(
-        self,
-        b: int,
-        actions: tuple[int, int],
-        state: tuple[int, int, int],
-        run: BlockRun,
-        events: list[EpisodeEvent],
-    ) -> tuple[dict[str, Any] | None, BlockSummary, float]:
-        """Apply the divergence policy and the reward rule to a block; update the carried state."""
-        labels = self.model.labels
-        strategy, controller = labels.A0[actions[0]], labels.A1[actions[1]]
-        if run.status == "diverged":
-            self.failures += 1
-            events.append(
-                EpisodeEvent(
-                    run.t_end,
-                    b,
-                    "diverged",
-                    "ERROR",
-                    f"block {b}: simulation diverged ({self.failures} so far); no transition recorded, "
-                    "the next block starts from the state before it",
-                )
-            )
-            row, nxt, rewards, feats, reward = None, state, (0.0, 0.0, 0.0), {}, 0.0
-        else:
-            nxt, rewards, feats = run.next_state, run.rewards, run.features
-            row = transition_row(self.episode, b, state, actions, nxt, rewards)
-            reward = combined_reward(self.model, rewards)
-            if run.status == "safety_stop":
-                message = f"block {b}: safety stop, exo ramped to transparent"
-                events.append(EpisodeEvent(run.t_end, b, "safety_stop", "WARN", message))
-            events.append(
-                EpisodeEvent(
-                    run.t_end,
-                    b,
-                    "block",
-                    "INFO",
-                    f"block {b} {run.status}: {strategy}/{controller}: {state} -> {state_text(self.model, nxt)}; "
-                    f"r = ({rewards[0]:.3f}, {rewards[1]:.3f}, {rewards[2]:.3f})",
-                )
-            )
-            self.state, self.carry = nxt, run.carry
-            self.transitions += 1
-        summary = BlockSummary(
-            b, strategy, controller, run.status, state, nxt, actions, rewards, feats, run.metrics, self.t, run.t_end
+    def rest_before_next(self, *, patient: Any = None) -> None:
+        """Run the supported rest between the last slot and the next one now, if one is due.
+
+        :meth:`step` runs it first otherwise; a driver that decides on the rested patient (the
+        trial's policies read its fatigue) calls this before deciding. ``patient`` as in
+        :meth:`step` (the rest is the next slot's: it runs with that slot's patient). Its events are
+        the next step's first.
+        """
+        if patient is not None:
+            self._set_patient(patient)
+        if not self._rest_due:
+            return
+        self._rest_due = False
+        rest = self.setting.rest_between_blocks
+        t0 = time.perf_counter()
+        held = self.backend.supported_rest(self.carry, rest, self._patient, self.seeds.rest_seed(self.block))  # type: ignore[attr-defined]
+        self.timing["rests"] += time.perf_counter() - t0
+        self.carry = held.final_state
+        level = "INFO" if held.status == "ok" else "WARN"
+        message = f"supported rest of {rest:g} s before block {self.block}" + (
+            "" if held.status == "ok" else f" (hold: {held.status})"
         )
-        return row, summary, reward
+        self._pending.append(EpisodeEvent(self.t, self.block, "rest", level, message))
+        self.t += rest
+
+    def _set_patient(self, patient: Any) -> None:
+        if not self.backend.takes_patient:
+            raise EpisodeError(f"step: patient given, but the {type(self.backend).__name__} has no patient")
+        self._patient = patient
+
+    def _text(self, state: tuple[int, int, int]) -> str:
+        return state_text(self.labels, state)
 
 
-def steps(
-    stepper: EpisodeStepper,
-    *,
-    choose: Callable[[EpisodeStepper], tuple[int, int]] | None = None,
-    patient: Callable[[EpisodeStepper], Any] | None = None,
-) -> Iterator[StepOutcome]:
-    """Step an episode to its end, yielding each slot's outcome (nothing is kept between slots).
-
-    A consumer that keeps only what it needs (rows, summaries) runs in the memory of one block,
-    however many blocks the episode has: an outcome holds its block's whole trace. ``choose`` and
-    ``patient`` as in :func:`drive`.
-    """
-    while not stepper.done:
-        a0, a1 = stepper.scheduled_actions() if choose is None else choose(stepper)
-        yield stepper.step(a0, a1, patient=None if patient is None else patient(stepper))
-
-
-def drive(
-    stepper: EpisodeStepper,
-    *,
-    choose: Callable[[EpisodeStepper], tuple[int, int]] | None = None,
-    patient: Callable[[EpisodeStepper], Any] | None = None,
-    observers: Iterable[Callable[[StepOutcome], None]] = (),
-) -> list[StepOutcome]:
-    """Step an episode to its end; returns every slot's outcome (with its trace: for short episodes).
-
-    Parameters
-    ----------
-    stepper : EpisodeStepper
-        Reset (or fresh); stepped until :attr:`EpisodeStepper.done`.
-    choose : callable, optional
-        ``choose(stepper) -> (a0, a1)`` before each block (a per-block policy); default the config's
-        schedule (:meth:`EpisodeStepper.scheduled_actions`).
-    patient : callable, optional
-        ``patient(stepper) -> PatientParams or None`` before each block (``None``: unchanged).
-    observers : iterable of callable
-        Each is called with every :class:`StepOutcome`, in order (the recorder, a progress bar).
-    """
-    observers = tuple(observers)
-    outcomes: list[StepOutcome] = []
-    for out in steps(stepper, choose=choose, patient=patient):
-        for observe in observers:
-            observe(out)
-        outcomes.append(out)
-    return outcomes
+def _state(state: Any) -> tuple[int, int, int]:
+    s = tuple(int(x) for x in state)
+    if len(s) != 3:
+        raise EpisodeError(f"reset: state must be (s0, ss, s1), got {state!r}")
+    return s[0], s[1], s[2]

@@ -3,7 +3,10 @@
 This module is the trial's only contact with the low layer (blocks, rests, probes, the recovery
 model); everything else in :mod:`sims.trial` works on the JSON-ready dict :func:`run_course` returns.
 A course is sequential (each block's patient is the previous block's recovered patient), so it is
-one executor task.
+one executor task. Each session is an episode of the one episode stepper
+(:class:`sims.episode.stepper.EpisodeStepper`, :func:`course_stepper`): it runs the blocks, the
+supported rests and rates them; the course chooses the actions (the policy), changes the patient
+(the recovery model) and reads the outcomes.
 
 A course, for patient ``k`` under policy ``p``:
 
@@ -35,6 +38,7 @@ patient with the same noise (paired), and a course is bit-for-bit reproducible.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Generator
@@ -44,10 +48,20 @@ from typing import Any, Final
 import numpy as np
 
 from sims.abstraction import Abstraction
+from sims.episode.actions import REST
 from sims.trial.config import TrialConfig
 from sims.trial.policies import LastBlock, Observation, Practice, ProbeView, Rest, TrialPolicy
 
-__all__ = ["CourseTask", "course_seed", "course_steps", "probe_summary", "run_course", "run_course_group"]
+__all__ = [
+    "CourseSeeds",
+    "CourseTask",
+    "course_seed",
+    "course_stepper",
+    "course_steps",
+    "probe_summary",
+    "run_course",
+    "run_course_group",
+]
 
 #: Seed tags of :func:`course_seed`.
 _BLOCK, _REST, _PROBE_START, _PROBE_END, _POST, _SLOT_REST = 0, 1, 2, 3, 4, 5
@@ -167,10 +181,90 @@ def run_course_group(tasks: list[CourseTask]) -> dict[str, Any]:
     return {"courses": out}
 
 
+@dataclass(frozen=True)
+class CourseSeeds:
+    """The seeds of one session of a course, as the episode stepper asks for them (:class:`SeedSource`).
+
+    Every seed is :func:`course_seed` of ``(index, session, slot, tag)``: block ``_BLOCK``, a rest
+    in the slot ``_SLOT_REST``, the rest before the slot ``_REST``, the start probe ``_PROBE_START``.
+    """
+
+    config: TrialConfig
+    index: int
+    session: int
+
+    def schedule_rng(self) -> np.random.Generator:
+        """The policy's generator is the course's own (:func:`course_steps`); the stepper's is unused."""
+        return np.random.default_rng(np.random.SeedSequence([self.config.cohort_seed, self.index, _POLICY_STREAM]))
+
+    def block_seed(self, block: int) -> int:
+        """Seed of the block in slot ``block``."""
+        return course_seed(self.config, self.index, self.session, block, _BLOCK)
+
+    def slot_rest_seed(self, block: int) -> int:
+        """Seed of a supported rest in slot ``block``."""
+        return course_seed(self.config, self.index, self.session, block, _SLOT_REST)
+
+    def rest_seed(self, block: int) -> int:
+        """Seed of the supported rest before slot ``block``."""
+        return course_seed(self.config, self.index, self.session, block, _REST)
+
+    def probe_seed(self) -> int:
+        """Seed of the session-start probe."""
+        return course_seed(self.config, self.index, self.session, 0, _PROBE_START)
+
+
+def course_stepper(task: CourseTask) -> Any:
+    """The episode stepper a course's sessions run on.
+
+    A policy with a spec (a CaMDP policy file, ``fixed:``, ``random``) acts on the spec's labels and
+    is rated by the abstraction of the spec's shape; any other (the heuristic, a clinical policy,
+    ``none``) chooses among the low layer's strategies, the supported rest and its controllers, rated
+    by its own ``abstraction`` (the clinical policies') or the NIHSS-like one.
+    """
+    import low_layer as low
+    from sims.episode.config import EpisodeConfig
+    from sims.episode.stepper import EpisodeStepper
+
+    cfg, policy = task.config, task.policy
+    config = EpisodeConfig(
+        blocks=cfg.blocks,
+        patient=task.patient,
+        block_duration=cfg.block_duration,
+        rest_between_blocks=cfg.rest_between_blocks,
+        abstraction=getattr(policy, "abstraction", None),
+        max_failures=cfg.blocks,  # a course never ends early: a diverged block only uses up its slot
+    )
+    spec = getattr(policy, "spec", None)
+    if spec is not None:
+        return EpisodeStepper(config, spec, start=False)
+    if config.abstraction is None:
+        config = dataclasses.replace(config, abstraction=Abstraction())
+    from high_layer.model import Labels
+
+    states = config.abstraction.state_labels()
+    labels = Labels(A0=(*low.STRATEGIES, REST), A1=tuple(low.CONTROLLERS), **states)
+    return EpisodeStepper(config, labels=labels, start=False)
+
+
+def _timed(jobs: Generator[Any, Any, Any], timing: dict[str, float]) -> Generator[Any, Any, Any]:
+    """Pass a stepper's block jobs through, adding the time each takes to answer to ``timing["blocks"]``."""
+    try:
+        job = next(jobs)
+        while True:
+            t0 = time.perf_counter()
+            result = yield job
+            timing["blocks"] += time.perf_counter() - t0
+            job = jobs.send(result)
+    except StopIteration as done:
+        return done.value
+
+
 def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
     """One course as a generator: it yields each block it needs, is sent the block's result, returns the course.
 
-    Each block is yielded as a :class:`low_layer.BlockJob` and answered with its
+    Each session is an episode of :func:`course_stepper` (its probe, rests and seeds the course's):
+    each block is yielded as a :class:`low_layer.BlockJob` and answered with its
     :class:`~low_layer.BlockResult` (:func:`run_course` with ``run_block``, :func:`run_course_group` with
     ``run_blocks``); the return value is the course's JSON-ready dict (see the module docstring).
 
@@ -182,7 +276,7 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         dose, fatigue, safety stops), ``blocks`` (one row per slot), ``totals``, ``timing``
         (seconds in blocks, rests, probes, dose and recovery), ``seconds``, ``cpu_seconds``.
     """
-    from low_layer import BlockJob, LowLevelState, rest
+    from low_layer import LowLevelState, rest
     from low_layer.patient.recovery.dose import practice_from_block
     from low_layer.patient.recovery.dynamics import (
         apply_recovery,
@@ -190,13 +284,13 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         initial_recovery_state,
         recovery_step,
     )
-    from low_layer.probe import run_probe, supported_rest
+    from low_layer.probe import run_probe
 
     t_start, c_start = time.perf_counter(), time.process_time()
     cfg, k = task.config, int(task.index)
     policy: TrialPolicy = task.policy
     base, rparams = task.patient, task.recovery
-    abstraction = getattr(policy, "abstraction", None) or Abstraction()  # a clinical policy names its own
+    stepper = course_stepper(task)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.cohort_seed, k, _POLICY_STREAM]))
     timing = dict.fromkeys(("blocks", "rests", "probes", "dose", "recovery", "abstraction"), 0.0)
 
@@ -217,51 +311,39 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         if baseline is None:
             baseline = probe_summary(start)
         view = _view(start)
-        rater = abstraction.with_probe(start) if hasattr(abstraction, "with_probe") else abstraction  # sims.clinical
-        abstract = rater.initial_state(view.nihss_motor_arm)
+        stepper.reset(carry=state, patient=pat, probe=start, seeds=CourseSeeds(cfg, k, s))
         last: LastBlock | None = None
         fat: list[float] = []
         sess: dict[str, Any] = {"practice_blocks": 0, "rests": 0, "safety_stops": 0, "diverged": 0,
                                 "active_repetitions": 0.0, "active_seconds": 0.0}  # fmt: skip
         for b in range(cfg.blocks if policy.practises else 0):
-            if b > 0 and cfg.rest_between_blocks > 0:
-                held = timed("rests", supported_rest, state, cfg.rest_between_blocks, pat,
-                             course_seed(cfg, k, s, b, _REST))  # fmt: skip
-                state = held.final_state
-            obs = Observation(s, b, abstract, view, last, _fatigue(state))
+            stepper.rest_before_next(patient=pat)  # the policy decides on the rested patient
+            obs = Observation(s, b, stepper.state, view, last, _fatigue(stepper.carry))
             action = policy.decide(obs, rng)
             row: dict[str, Any] = {"session": s, "block": b, "fatigue_before": obs.fatigue}
             if isinstance(action, Rest):
-                held = timed("rests", supported_rest, state, cfg.block_duration, pat,
-                             course_seed(cfg, k, s, b, _SLOT_REST))  # fmt: skip
-                state = held.final_state
-                if hasattr(rater, "rate_rest"):  # the clinical abstraction rates a supported rest
-                    abstract = rater.rate_rest(state, status=held.status).state
+                out = stepper.step(*stepper.action_index(REST))
                 sess["rests"] += 1
-                rows.append(row | {"action": "rest", "controller": None, "strategy": None, "status": held.status,
+                rows.append(row | {"action": "rest", "controller": None, "strategy": None, "status": out.status,
                                    "recovered": float(np.mean(rec.recovered))})  # fmt: skip
                 continue
             if not isinstance(action, Practice):
                 raise TypeError(f"policy {task.policy_name!r}: decide() returned {action!r}, not Practice or Rest")
-            t0 = time.perf_counter()
-            result = yield BlockJob(action.controller, action.strategy, pat, cfg.block_duration,
-                                    course_seed(cfg, k, s, b, _BLOCK), state)  # fmt: skip
-            timing["blocks"] += time.perf_counter() - t0
-            status = str(result.status)
+            a0, a1 = stepper.action_index(action.strategy, action.controller)
+            out = yield from _timed(stepper.step_jobs(a0, a1), timing)
+            status = out.status
             row |= {"action": "practice", "controller": action.controller, "strategy": action.strategy,
                     "status": status}  # fmt: skip
-            if status == "diverged":
+            if out.diverged:
                 sess["diverged"] += 1
                 rows.append(row | {"recovered": float(np.mean(rec.recovered))})
                 continue
+            result = out.result
             dose = timed("dose", practice_from_block, result, represents=cfg.represents)
             rec = timed("recovery", recovery_step, rec, dose, rparams)
             pat = timed("recovery", apply_recovery, base, rec)
-            outcome = timed("abstraction", rater, result)
-            abstract = tuple(int(x) for x in outcome.state)
             err = float(np.mean(dose.tracking_error))
             last = LastBlock(action.controller, action.strategy, status, err)
-            state = result.final_state
             sess["practice_blocks"] += 1
             sess["safety_stops"] += status == "safety_stop"
             sess["active_repetitions"] += float(np.mean(dose.active_repetitions))
@@ -276,13 +358,14 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
                     "progress": float(np.mean(dose.progress)),
                     "tracking_error": err,
                     "mean_fatigue": float(np.mean(dose.mean_fatigue)),
-                    "fatigue_after": _fatigue(state),
+                    "fatigue_after": _fatigue(result.final_state),
                     "assistance": dose.assistance,
                     "effort_level": dose.effort_level,
-                    "abstract_state": list(abstract),
+                    "abstract_state": list(stepper.state),
                     "recovered": float(np.mean(rec.recovered)),
                 }
             )
+        state = stepper.carry
         end = timed("probes", run_probe, pat, state, course_seed(cfg, k, s, 0, _PROBE_END))
         sessions.append(
             sess
@@ -315,6 +398,8 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         "final_strength": [float(x) for x in pat.strength],
         "final_recovered": [float(x) for x in rec.recovered],
     }
+    for what in ("rests", "abstraction"):
+        timing[what] += stepper.timing[what]
     return {
         "policy": task.policy_name,
         "describe": policy.describe(),

@@ -39,7 +39,7 @@ def test_cli_small_episode_reads_back(tmp_path, capsys):
 def test_cli_default_policy_and_fixed(tmp_path, capsys):
     out = tmp_path / "p.rrd"
     assert main(["episode", "--blocks", "2", "--block-duration", "4", "--out", str(out), "--no-progress"]) == 0
-    assert "best decentralized" in capsys.readouterr().out
+    assert "policy default_policy.json" in capsys.readouterr().out  # the shipped policy of the spec
     assert len(load_transitions(out)) == 2
     assert (
         main(

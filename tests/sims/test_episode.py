@@ -9,6 +9,7 @@ import pytest
 
 from high_layer.spec import load_camdp
 from high_layer.transitions.load import TRANSITION_COLUMNS
+from sims.abstraction import Abstraction
 from sims.episode.loop import (
     EpisodeConfig,
     FixedSchedule,
@@ -94,7 +95,7 @@ def test_safety_stop_is_recorded_and_episode_goes_on(tmp_path):
     res = run_episode(cfg, recording=tmp_path / "s.rrd")
     assert res.ended == "completed" and len(res.blocks) == 2
     first = res.blocks[0]
-    assert first.status == "safety_stop" and first.rewards[1] == pytest.approx(cfg.abstraction.reward_floor)
+    assert first.status == "safety_stop" and first.rewards[1] == pytest.approx(Abstraction().reward_floor)
     assert any(e.kind == "safety_stop" and e.level == "WARN" and e.block == 0 for e in res.events)
     kept = [b.block for b in res.blocks if b.status != "diverged"]
     assert list(res.transitions.block) == kept and kept[0] == 0

@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 
 from sims.clinical import ClinicalAbstraction, impairment_from_fm
+from sims.episode.actions import REST
 from sims.exploration import (
-    REST,
     ExplorationDesign,
     ExplorationError,
     coverage_report,

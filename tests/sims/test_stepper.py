@@ -10,12 +10,13 @@ import pytest
 
 from high_layer.spec import load_camdp
 from sims import RehabParallelEnv
+from sims.abstraction import Abstraction
 from sims.campaign.episode import EpisodeTask, model_episode
 from sims.episode.backends import ModelBackend
-from sims.episode.loop import EpisodeConfig, FixedSchedule, RandomSchedule, default_spec_path, run_episode
+from sims.episode.loop import EpisodeConfig, FixedSchedule, RandomSchedule, default_spec_path, drive, run_episode
 from sims.episode.rows import transitions_frame
 from sims.episode.seeds import EpisodeSeeds, block_seed
-from sims.episode.stepper import EpisodeStepper, drive
+from sims.episode.stepper import EpisodeStepper
 
 BLOCK_S = 4.0
 # absurd voluntary PD gains and torque: the simulation diverges in some blocks (a real failure mode)
@@ -61,9 +62,12 @@ class _SeedLog:
         self.backend, self.seeds = backend, []
         self.takes_patient = backend.takes_patient
 
-    def run(self, actions, state, **kw):
+    def jobs(self, actions, state, **kw):
         self.seeds.append(kw["seed"])
-        return self.backend.run(actions, state, **kw)
+        return self.backend.jobs(actions, state, **kw)
+
+    def __getattr__(self, name):
+        return getattr(self.backend, name)
 
 
 # -- loop and env --------------------------------------------------------------------------
@@ -119,7 +123,7 @@ def test_too_many_failures_end_the_episode_and_step_refuses():
     assert stepper.end_event().level == "ERROR"
     with pytest.raises(ValueError, match="episode is over"):
         stepper.step(0, 0)
-    assert stepper.reset() == cfg.abstraction.initial_state(2) and not stepper.done
+    assert stepper.reset() == Abstraction().initial_state(2) and not stepper.done
 
 
 def test_bad_actions_and_backend_rejected(spec):
@@ -170,7 +174,7 @@ def test_model_simulator_shares_seeding_and_start_state(spec):
         assert (
             start
             == tuple(physics.iloc[0][["s0", "ss", "s1"]])
-            == cfg.abstraction.initial_state({"mild": 1, "severe": 3}[patient])
+            == Abstraction().initial_state({"mild": 1, "severe": 3}[patient])
         )
 
 
@@ -187,7 +191,7 @@ def test_model_start_state_clipped_to_small_spec():
 def test_model_backend_samples_the_factors(spec):
     backend = ModelBackend(spec)
     state, actions, n = (1, 2, 0), (0, 1), 4000
-    runs = [backend.run(actions, state, carry=None, seed=s, patient=None, duration=1.0, t_start=0.0) for s in range(n)]
+    runs = [backend.run(actions, state, seed=s, duration=1.0, t_start=0.0) for s in range(n)]
     nxt = np.array([r.next_state for r in runs])
     for k, row in enumerate((spec.P0[0, 1], spec.Ps[0, 1, 2], spec.P1[1, 0])):
         freq = np.bincount(nxt[:, k], minlength=row.size) / n
@@ -223,7 +227,7 @@ def test_model_backend_draws_as_generator_choice(spec):
     for seed in range(300):
         a0, a1 = seed % 2, seed % 4
         state = (seed % 3, seed % 5, (seed // 5) % 3)
-        run = backend.run((a0, a1), state, carry=None, seed=seed, patient=None, duration=1.0, t_start=0.0)
+        run = backend.run((a0, a1), state, seed=seed, duration=1.0, t_start=0.0)
         rng = np.random.default_rng(seed)
         s0, ss, s1 = state
         want = (
