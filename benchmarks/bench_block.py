@@ -8,20 +8,28 @@ nstep=20000)`` (the C loop, the fastest possible). Bare and block runs are inter
 ratio is taken within one repeat, so a shared, loaded machine slows both alike; the printed ratio
 is the median of the per-repeat ratios. Wall time and process CPU time are both measured: on a
 machine shared with other jobs the wall time includes waiting for a core, the CPU time does not, so
-the CPU-time ratio is the steadier figure. The Python overhead (patient, controller, supervisor,
-sensing, trace) relative to the physics is the ratio minus 1. Last, the CPU cost per call of the
-loop's Python parts (patient update, divergence test, each controller with the supervisor) beside
-the physics of one control period.
+the CPU-time ratio is the steadier figure. The overhead (patient, controller, supervisor, sensing,
+trace, the block's setup and result) relative to the physics is the ratio minus 1. Then the CPU cost
+per call of the same parts through their Python API (``Patient.step``, ``divergence``, each
+controller's ``torque`` with ``Supervisor.filter``: one compiled kernel call each plus the argument
+conversions; the block loop itself runs them compiled, without these calls) beside the physics of
+one control period. With ``--compile``, last, the time of ``import low_layer`` plus a first 0.1 s
+block in fresh processes: with an empty numba cache (everything compiled) and then with that cache
+warm (compiled code loaded), against the import alone.
 
 Usage::
 
-    python benchmarks/bench_block.py [--repeats 7] [--duration 20] [--patient moderate]
+    python benchmarks/bench_block.py [--repeats 7] [--duration 20] [--patient moderate] [--compile]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -30,10 +38,11 @@ import numpy as np
 
 from low_layer import CONTROLLERS, run_block
 from low_layer.arm import ArmExo, divergence
-from low_layer.block import CONTROL_DT, PATIENT_DT, block_physics
+from low_layer.block import block_physics
 from low_layer.controllers import Observation, Supervisor, Transparent, make_controller
 from low_layer.exercise import DEFAULT_EXERCISE
 from low_layer.patient import Patient
+from low_layer.rates import CONTROL_DT, PATIENT_DT
 
 
 def _time(fn: Callable[[], object]) -> tuple[float, float]:
@@ -48,6 +57,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--patient", default="moderate")
+    parser.add_argument("--compile", action="store_true", help="also time the first call with an empty / warm cache")
     args = parser.parse_args()
 
     model = block_physics(1.75, 75.0).model
@@ -92,6 +102,8 @@ def main() -> None:
             f"{c * 1e3:6.1f}ms {args.duration / c:9.0f}x {rc:6.2f}"
         )
     per_call(args.patient, n_phys, bc)
+    if args.compile:
+        compile_cost()
 
 
 def per_call(patient: str, n_phys: int, bare_cpu: float, calls: int = 20_000) -> None:
@@ -113,7 +125,10 @@ def per_call(patient: str, n_phys: int, bare_cpu: float, calls: int = 20_000) ->
             runs.append((time.process_time() - c0) / calls)
         return statistics.median(runs)
 
-    print(f"  per call (CPU, median of 5 x {calls}); physics of one 5 ms control period: {per_period * 1e6:.1f} us")
+    print(
+        f"  per Python API call (CPU, median of 5 x {calls}; not used by the compiled loop); "
+        f"physics of one 5 ms control period: {per_period * 1e6:.1f} us"
+    )
     print(f"    Patient.step (100 Hz, every 2nd control step)   {cost(lambda: pat.step(*pair)) * 1e6:5.2f} us")
     print(f"    divergence test (every control step)           {cost(lambda: divergence(qp, qv)) * 1e6:5.2f} us")
     for name in CONTROLLERS:
@@ -122,6 +137,40 @@ def per_call(patient: str, n_phys: int, bare_cpu: float, calls: int = 20_000) ->
         fallback = Transparent(None, physics.plant).torque
         t = cost(lambda ctrl=ctrl, sup=sup, fallback=fallback: sup.filter(ctrl.torque(obs), obs, fallback))
         print(f"    {name + ' torque + supervisor':46s} {t * 1e6:5.2f} us")
+
+
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import low_layer
+t1 = time.perf_counter()
+low_layer.run_block("assist_as_needed", "active", "moderate", duration=0.1)
+t2 = time.perf_counter()
+print(f"{t1 - t0:.3f} {t2 - t1:.3f}")
+"""
+
+
+def compile_cost(repeats: int = 3) -> None:
+    """Wall time of ``import low_layer`` and of a first 0.1 s block in fresh processes, cold and warm cache."""
+
+    def run(env: dict[str, str]) -> tuple[float, float]:
+        out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True, capture_output=True, text=True)
+        imp, first = out.stdout.split()
+        return float(imp), float(first)
+
+    cold, warm = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = os.environ | {"NUMBA_CACHE_DIR": cache}
+            cold.append(run(env))  # empty cache: every compiled function is compiled
+            warm.append(run(env))  # the same cache, now filled: compiled code is loaded
+    med = statistics.median
+    print(f"  first call in a fresh process (wall, median of {repeats}; NUMBA_CACHE_DIR a new directory each time)")
+    for label, runs in (("empty cache (compiles)", cold), ("warm cache (loads)", warm)):
+        print(
+            f"    {label:24s} import low_layer {med(r[0] for r in runs):6.2f} s, "
+            f"first 0.1 s block {med(r[1] for r in runs):6.2f} s"
+        )
 
 
 if __name__ == "__main__":

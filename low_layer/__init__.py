@@ -12,7 +12,10 @@ Modules, one idea each:
 - :mod:`~low_layer.exercise`: the reaching exercise's reference;
 - :mod:`~low_layer.patient`, :mod:`~low_layer.controllers`: the simulated patient, the assistance
   controllers and their safety supervisor;
-- :mod:`~low_layer.block`: :func:`run_block` and :func:`rest`, the stepping loop and its rates;
+- :mod:`~low_layer.rates`: the block's rates (physics, controller, patient, trace, poses);
+- :mod:`~low_layer.block`: :func:`run_block` and :func:`rest`; :mod:`~low_layer.batch`: :func:`run_blocks`;
+- :mod:`~low_layer.stepping`: setting blocks up and running them (one driver for one block or many),
+  :mod:`~low_layer.loop`: the compiled block loop (``numba``; ``mj_step`` through MuJoCo's C symbol);
 - :mod:`~low_layer.results`, :mod:`~low_layer.metrics`: what a block returns and its metrics;
 - :mod:`~low_layer.env`: the Gymnasium env.
 

@@ -20,7 +20,6 @@ The model's files and compilation are in :mod:`low_layer.model`, the anthropomet
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final, TypeVar
 
@@ -28,9 +27,10 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .jit import compiled
 from .model import BODY_NAMES, CUFF_TENDONS, EXO_ACTUATORS, EXO_JOINTS, HUMAN_ACTUATORS, HUMAN_JOINTS, load_model
 
-__all__ = ["MAX_SPEED", "ArmExo", "ArmIndex", "cuff_torques", "divergence"]
+__all__ = ["MAX_SPEED", "ArmExo", "ArmIndex", "cuff_torques", "divergence", "is_diverged"]
 
 #: Joint speed taken as divergence, rad/s (a human arm peaks near 10-15 rad/s in a throw).
 MAX_SPEED: Final = 50.0
@@ -40,6 +40,7 @@ _WARNING_NAMES: Final = {int(v): k for k, v in mujoco.mjtWarning.__members__.ite
 _T = TypeVar("_T", float, NDArray[np.float64])
 
 
+@compiled
 def cuff_torques(qfrc_passive: _T, qvel: _T, dof_damping: _T) -> _T:
     """Generalized force of the cuff springs: ``qfrc_passive + dof_damping * qvel``.
 
@@ -62,29 +63,39 @@ def cuff_torques(qfrc_passive: _T, qvel: _T, dof_damping: _T) -> _T:
     return qfrc_passive + dof_damping * qvel
 
 
-def divergence(qpos: Sequence[float], qvel: Sequence[float], max_speed: float = MAX_SPEED) -> str | None:
+def divergence(qpos: ArrayLike, qvel: ArrayLike, max_speed: float = MAX_SPEED) -> str | None:
     """Why a state is invalid (non-finite, or a joint faster than ``max_speed`` rad/s), else None.
 
     Parameters
     ----------
-    qpos : sequence of float, length nq
-    qvel : sequence of float, length nv
+    qpos : array_like, shape (nq,)
+    qvel : array_like, shape (nv,)
     max_speed : float
         rad/s.
 
     Notes
     -----
-    Plain float sequences (``MjData.qpos.tolist()``): the block runner calls this every control step,
-    and the fast path is three builtin reductions (a NaN fails every comparison, an infinity the sum).
+    The decision is :func:`is_diverged` (what the compiled block loop checks every control period);
+    this function names the reason.
     """
-    if -math.inf < sum(qpos) + sum(qvel) < math.inf and -max_speed <= min(qvel) and max(qvel) <= max_speed:
+    qp, qv = np.asarray(qpos, dtype=np.float64), np.asarray(qvel, dtype=np.float64)
+    if not is_diverged(qp, qv, float(max_speed)):
         return None
-    if not all(math.isfinite(x) for x in (*qpos, *qvel)):
+    if not (np.isfinite(qp).all() and np.isfinite(qv).all()):
         return "non-finite qpos/qvel"
-    vmax = max(abs(x) for x in qvel)
-    if vmax > max_speed:
-        return f"joint speed {vmax:.3g} rad/s exceeds {max_speed} rad/s"
-    return None
+    return f"joint speed {float(np.abs(qv).max()):.3g} rad/s exceeds {max_speed} rad/s"
+
+
+@compiled
+def is_diverged(qpos: NDArray[np.float64], qvel: NDArray[np.float64], max_speed: float) -> bool:
+    """Whether a state is not a valid simulation state: a non-finite value, or a joint faster than ``max_speed``."""
+    for x in qpos:
+        if not math.isfinite(x):
+            return True
+    for x in qvel:  # noqa: SIM110 (a plain loop: compiled)
+        if not (math.isfinite(x) and -max_speed <= x <= max_speed):
+            return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -260,7 +271,7 @@ class ArmExo:
 
     def divergence(self, max_speed: float = MAX_SPEED) -> str | None:
         """Why the simulation is invalid (:func:`divergence` of the state, or new MuJoCo warnings), else None."""
-        why = divergence(self.data.qpos.tolist(), self.data.qvel.tolist(), max_speed)
+        why = divergence(self.data.qpos, self.data.qvel, max_speed)
         if why is not None:
             return why
         warns = self.new_warnings()

@@ -4,7 +4,8 @@
 compiled MJCF (:meth:`RigidModel.exo_from_model`, what its maker knows), the human arm estimated from
 the anthropometric tables (:meth:`RigidModel.from_anthropometry`), and their sum (the arm worn in the
 exo). :func:`rigid_dynamics` gives its mass matrix and bias torques, :func:`rigid_terms` the same as
-scalars for the controllers' hot path, :func:`gravity_terms` the gravity torques alone.
+scalars (the compiled formula :func:`chain_terms`, which passive tracking's kernel calls),
+:func:`gravity_terms` the gravity torques alone.
 
 Joint order is ``(shoulder, elbow)``; angles in rad from hanging down, torques in N m.
 """
@@ -20,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .anthropometry import Anthropometry, ModelParameterError
+from .jit import compiled
 from .model import EXO_JOINTS
 
 __all__ = [
@@ -27,6 +29,7 @@ __all__ = [
     "RigidModel",
     "gravity_terms",
     "rigid_dynamics",
+    "chain_terms",
     "rigid_terms",
 ]
 
@@ -119,17 +122,27 @@ class RigidModel:
 def rigid_terms(
     p: RigidModel, q1: float, q2: float, dq1: float, dq2: float, gravity: float = GRAVITY
 ) -> tuple[float, float, float, float, float]:
-    """Scalar kernel of :func:`rigid_dynamics`: ``(M11, M12, M22, h1, h2)`` as floats (the hot path)."""
-    c2, s2 = math.cos(q2), math.sin(q2)
-    a = p.m2 * p.l1 * p.c2
-    m22 = p.i2 + p.m2 * p.c2 * p.c2
-    m12 = m22 + a * c2
-    m11 = p.i1 + p.m1 * p.c1 * p.c1 + m22 + p.m2 * p.l1 * p.l1 + 2.0 * a * c2
-    g2 = gravity * p.m2 * p.c2 * math.sin(q1 + q2)
-    g1 = gravity * (p.m1 * p.c1 + p.m2 * p.l1) * math.sin(q1) + g2
-    h1 = -a * s2 * (2.0 * dq1 * dq2 + dq2 * dq2) + g1
-    h2 = a * s2 * dq1 * dq1 + g2
-    return m11 + p.armature[0], m12, m22 + p.armature[1], h1, h2
+    """Scalar kernel of :func:`rigid_dynamics`: ``(M11, M12, M22, h1, h2)`` as floats (:func:`chain_terms`)."""
+    a0, a1 = p.armature
+    return chain_terms(p.m1, p.l1, p.c1, p.i1, p.m2, p.c2, p.i2, a0, a1, gravity, q1, q2, dq1, dq2)
+
+
+@compiled
+def chain_terms(
+    m1: float, l1: float, c1: float, i1: float, m2: float, c2: float, i2: float, arm0: float, arm1: float,
+    gravity: float, q1: float, q2: float, dq1: float, dq2: float,
+) -> tuple[float, float, float, float, float]:  # fmt: skip
+    """``(M11, M12, M22, h1, h2)`` of the two-link chain with links ``m, l, c, i`` and armature (the formula)."""
+    cq2, sq2 = math.cos(q2), math.sin(q2)
+    a = m2 * l1 * c2
+    m22 = i2 + m2 * c2 * c2
+    m12 = m22 + a * cq2
+    m11 = i1 + m1 * c1 * c1 + m22 + m2 * l1 * l1 + 2.0 * a * cq2
+    g2 = gravity * m2 * c2 * math.sin(q1 + q2)
+    g1 = gravity * (m1 * c1 + m2 * l1) * math.sin(q1) + g2
+    h1 = -a * sq2 * (2.0 * dq1 * dq2 + dq2 * dq2) + g1
+    h2 = a * sq2 * dq1 * dq1 + g2
+    return m11 + arm0, m12, m22 + arm1, h1, h2
 
 
 def gravity_terms(p: RigidModel, q1: float, q2: float, gravity: float = GRAVITY) -> tuple[float, float]:

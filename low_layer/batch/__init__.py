@@ -1,11 +1,7 @@
 """Batched block runner: many independent blocks stepped together, each as :func:`~low_layer.block.run_block` alone.
 
-Two modules, two ideas:
-
-- :mod:`~low_layer.batch.runner`: :class:`BlockJob` (``run_block``'s arguments) and :func:`run_blocks`,
-  the lockstep loop (one ``MjData`` per block, stepped in C between control instants);
-- :mod:`~low_layer.batch.kernels`: the per-step arithmetic of the patient, the controllers and the
-  supervisor over all blocks at once, term by term as the scalar hot path computes it.
+:mod:`~low_layer.batch.runner`: :class:`BlockJob` (``run_block``'s arguments) and :func:`run_blocks`
+(one ``MjData`` per block, all run by the compiled loop of :mod:`low_layer.loop`).
 """
 
 from __future__ import annotations

@@ -9,10 +9,12 @@
 ``passive_tracking``  computed torque along the reference whatever the patient does
 ``resistive``       viscous resistance to motion
 ``safety``          saturation, torque rate limit (bumpless switching), safety stops
+``kinds``           the compiled dispatch: one call for any controller's torque kernel
 ==================  ==========================================================================
 
 :data:`CONTROLLERS` is the one registry of controllers (the robot agent's actions), by name; a new
-controller is a module here plus one entry in it. Its order is alphabetical and means nothing: the
+controller is a module here (its ``torque`` formula a compiled kernel) plus one entry in it and one
+branch in :mod:`.kinds`. Its order is alphabetical and means nothing: the
 order of the robot's actions in a CaMDP belongs to the CaMDP's labels (``sims``).
 :func:`resolve_controller` is the one unknown-name check.
 """

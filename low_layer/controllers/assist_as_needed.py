@@ -25,10 +25,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .base import Controller, ControllerParams, ControllerState, Observation, Pair, check_param, compensation_fn
+import numpy as np
+from numpy.typing import NDArray
+
+from ..jit import compiled
+from .base import (
+    Controller,
+    ControllerParams,
+    ControllerState,
+    Observation,
+    Pair,
+    check_param,
+    compensation,
+    compensation_constants,
+)
 from .design import check_coupled_loop, design_pd
 
-__all__ = ["AssistAsNeeded", "AssistAsNeededParams"]
+__all__ = ["AssistAsNeeded", "AssistAsNeededParams", "assist_torque"]
 
 
 @dataclass(frozen=True)
@@ -80,15 +93,16 @@ class AssistAsNeeded(Controller):
     """Deadband impedance plus an adaptive, forgetting fraction of the arm's weight."""
 
     name = "assist_as_needed"
+    kind = 0
     Params = AssistAsNeededParams
 
     def _initial_assistance(self, state: ControllerState | None) -> float:
         p: AssistAsNeededParams = self.params  # type: ignore[assignment]
         if state is not None and state.name == self.name and state.levels is not None:
-            self._a0, self._a1 = state.levels
+            self._s[1], self._s[2] = state.levels
         else:
-            self._a0 = self._a1 = p.initial_assistance
-        return 0.5 * (self._a0 + self._a1)
+            self._s[1] = self._s[2] = p.initial_assistance
+        return 0.5 * (float(self._s[1]) + float(self._s[2]))
 
     def _check_design(self) -> None:
         p: AssistAsNeededParams = self.params  # type: ignore[assignment]
@@ -109,33 +123,60 @@ class AssistAsNeeded(Controller):
         self._gmax = (9.81 * (arm.m1 * arm.c1 + arm.m2 * (arm.l1 + arm.c2)), 9.81 * arm.m2 * arm.c2)
         self._forget = math.exp(-p.forgetting_rate * self.plant.dt)
         self._gain = p.learning_rate * self.plant.dt / p.error_saturation
-        self._comp = compensation_fn(self.plant.exo, p.friction_scale, p.friction_velocity)
-        # hot-path constants, one tuple: deadband; arm gravity G1 = ga1 sin q1 + G2, G2 = ga2 sin(q1 + q2);
-        # impedance; forgetting and learning gains; largest gravity torques
-        self._ga = (9.81 * (arm.m1 * arm.c1 + arm.m2 * arm.l1), 9.81 * arm.m2 * arm.c2)
+        comp = compensation_constants(self.plant.exo, p.friction_scale, p.friction_velocity)
+        # the kernel's constants: compensation; deadband; arm gravity G1 = ga1 sin q1 + G2,
+        # G2 = ga2 sin(q1 + q2); impedance; forgetting and learning gains; largest gravity torques
+        ga = (9.81 * (arm.m1 * arm.c1 + arm.m2 * arm.l1), 9.81 * arm.m2 * arm.c2)
         impedance = (*self.stiffness, *self.damping, self._forget, self._gain)
-        self._hot = (float(p.deadband), *self._ga, *impedance, *self._gmax)
+        self.constants = np.append(comp, (float(p.deadband), *ga, *impedance, *self._gmax))
 
     def torque(self, obs: Observation) -> Pair:  # noqa: D102
-        _, (q0, q1), (v0, v1), _, (r0, r1), (rv0, rv1), _ = obs
-        db, ga1, ga2, k0, k1, b0, b1, f, g, gm0, gm1 = self._hot
-        e0, e1 = r0 - q0, r1 - q1
-        z0 = e0 - db if e0 > db else e0 + db if e0 < -db else 0.0
-        z1 = e1 - db if e1 > db else e1 + db if e1 < -db else 0.0
-        g1 = ga2 * math.sin(q0 + q1)
-        g0 = ga1 * math.sin(q0) + g1
-        c0, c1 = self._comp(q0, q1, v0, v1)
-        a0, a1 = self._a0, self._a1
-        t0 = c0 + a0 * g0 + k0 * z0 + b0 * (rv0 - v0)
-        t1 = c1 + a1 * g1 + k1 * z1 + b1 * (rv1 - v1)
-        a0 = f * a0 + g * z0 * g0 / gm0
-        a1 = f * a1 + g * z1 * g1 / gm1
-        self._a0 = a0 = 0.0 if a0 < 0.0 else 1.0 if a0 > 1.0 else a0
-        self._a1 = a1 = 0.0 if a1 < 0.0 else 1.0 if a1 > 1.0 else a1
-        self.assistance = 0.5 * (a0 + a1)
-        return t0, t1
+        (q0, q1), (v0, v1), (i0, i1) = obs.q, obs.dq, obs.tau_int
+        (r0, r1), (rv0, rv1), (ra0, ra1) = obs.q_ref, obs.dq_ref, obs.ddq_ref
+        return assist_torque(self.constants, self._s, q0, q1, v0, v1, i0, i1, r0, r1, rv0, rv1, ra0, ra1)
 
     @property
     def state(self) -> ControllerState:
         """Snapshot to seed the next block (per-joint levels included)."""
-        return ControllerState(self.name, self.assistance, (self._a0, self._a1))
+        return ControllerState(self.name, self.assistance, (float(self._s[1]), float(self._s[2])))
+
+
+@compiled
+def assist_torque(
+    c: NDArray[np.float64], s: NDArray[np.float64],
+    q0: float, q1: float, v0: float, v1: float, i0: float, i1: float,
+    r0: float, r1: float, rv0: float, rv1: float, ra0: float, ra1: float,
+) -> tuple[float, float]:  # fmt: skip
+    """Deadband impedance plus the adaptive weight support; advances the levels ``s[1:3]`` and ``s[0]``.
+
+    ``c``: compensation constants, then ``e_db, ga1, ga2, K0, K1, B0, B1, f_R, g_R dt / e_sat, g_max0, g_max1``.
+    """
+    db, ga1, ga2, k0, k1, b0, b1, f, g, gm0, gm1 = (
+        c[8],
+        c[9],
+        c[10],
+        c[11],
+        c[12],
+        c[13],
+        c[14],
+        c[15],
+        c[16],
+        c[17],
+        c[18],
+    )
+    e0, e1 = r0 - q0, r1 - q1
+    z0 = e0 - db if e0 > db else e0 + db if e0 < -db else 0.0
+    z1 = e1 - db if e1 > db else e1 + db if e1 < -db else 0.0
+    g1 = ga2 * math.sin(q0 + q1)
+    g0 = ga1 * math.sin(q0) + g1
+    c0, c1 = compensation(c, q0, q1, v0, v1)
+    a0, a1 = s[1], s[2]
+    t0 = c0 + a0 * g0 + k0 * z0 + b0 * (rv0 - v0)
+    t1 = c1 + a1 * g1 + k1 * z1 + b1 * (rv1 - v1)
+    a0 = f * a0 + g * z0 * g0 / gm0
+    a1 = f * a1 + g * z1 * g1 / gm1
+    a0 = 0.0 if a0 < 0.0 else 1.0 if a0 > 1.0 else a0
+    a1 = 0.0 if a1 < 0.0 else 1.0 if a1 > 1.0 else a1
+    s[1], s[2] = a0, a1
+    s[0] = 0.5 * (a0 + a1)
+    return t0, t1

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar, Final, NamedTuple
 
@@ -31,6 +30,7 @@ from low_layer.errors import LowLayerError
 
 from ..anthropometry import anthropometry
 from ..arm import ArmExo
+from ..jit import compiled
 from ..rigid import GRAVITY, RigidModel, rigid_dynamics
 from .design import CoupledJoint
 
@@ -42,13 +42,18 @@ __all__ = [
     "Observation",
     "Pair",
     "Plant",
+    "N_COMPENSATION",
     "check_param",
-    "compensation_fn",
+    "compensation",
+    "compensation_constants",
     "exo_compensation",
 ]
 
 
 Pair = tuple[float, float]
+
+#: Length of a controller's state array: the assistance level, then two values of its own.
+N_STATE: Final = 3
 
 
 class ControllerError(LowLayerError):
@@ -214,33 +219,48 @@ def exo_compensation(
     Coulomb friction is compensated with a smooth sign ``tanh(dq / friction_velocity)`` and scaled by
     ``friction_scale`` <= 1 (under-compensation avoids limit cycles from a friction model error).
     """
-    return compensation_fn(plant.exo, friction_scale, friction_velocity)(q[0], q[1], dq[0], dq[1])
+    c = compensation_constants(plant.exo, friction_scale, friction_velocity)
+    return compensation(c, q[0], q[1], dq[0], dq[1])
 
 
-def compensation_fn(
-    exo: RigidModel, friction_scale: float, friction_velocity: float
-) -> Callable[[float, float, float, float], tuple[float, float]]:
-    """:func:`exo_compensation` as a closure over float constants, ``f(q0, q1, dq0, dq1)`` (the hot path).
+def compensation_constants(exo: RigidModel, friction_scale: float, friction_velocity: float) -> NDArray[np.float64]:
+    """The constants of :func:`compensation`, shape (:data:`N_COMPENSATION`,): ``a, g1, g2, b0, b1, f0, f1, 1/v_f``.
 
-    Same formula as :func:`~low_layer.rigid.rigid_terms` (bias ``h``) plus the scaled friction.
+    ``M12``'s ``a = m2 l1 c2``, the gravity terms ``g1 = g (m1 c1 + m2 l1)``, ``g2 = g m2 c2``, the
+    scaled viscous and Coulomb frictions and the inverse friction velocity.
     """
     g = GRAVITY
-    a = exo.m2 * exo.l1 * exo.c2
-    g1 = g * (exo.m1 * exo.c1 + exo.m2 * exo.l1)
-    g2 = g * exo.m2 * exo.c2
-    b0, b1 = friction_scale * exo.damping[0], friction_scale * exo.damping[1]
-    f0, f1 = friction_scale * exo.frictionloss[0], friction_scale * exo.frictionloss[1]
-    inv_v = 1.0 / friction_velocity
-    sin, tanh = math.sin, math.tanh
+    return np.array(
+        (
+            exo.m2 * exo.l1 * exo.c2,
+            g * (exo.m1 * exo.c1 + exo.m2 * exo.l1),
+            g * exo.m2 * exo.c2,
+            friction_scale * exo.damping[0],
+            friction_scale * exo.damping[1],
+            friction_scale * exo.frictionloss[0],
+            friction_scale * exo.frictionloss[1],
+            1.0 / friction_velocity,
+        ),
+        dtype=np.float64,
+    )
 
-    def comp(q0: float, q1: float, v0: float, v1: float) -> tuple[float, float]:
-        s2 = a * sin(q1)
-        grav2 = g2 * sin(q0 + q1)
-        h0 = -s2 * (2.0 * v0 * v1 + v1 * v1) + g1 * sin(q0) + grav2 + b0 * v0 + f0 * tanh(v0 * inv_v)
-        h1 = s2 * v0 * v0 + grav2 + b1 * v1 + f1 * tanh(v1 * inv_v)
-        return h0, h1
 
-    return comp
+#: Length of :func:`compensation_constants` (they lead the constants of the controllers that compensate the exo).
+N_COMPENSATION: Final = 8
+
+
+@compiled
+def compensation(c: NDArray[np.float64], q0: float, q1: float, v0: float, v1: float) -> tuple[float, float]:
+    """:func:`exo_compensation` from :func:`compensation_constants` ``c[:8]`` (the formula, compiled).
+
+    The bias ``h`` of :func:`~low_layer.rigid.rigid_terms` (summed in its own order) plus the scaled friction.
+    """
+    a, g1, g2, b0, b1, f0, f1, inv_v = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    s2 = a * math.sin(q1)
+    grav2 = g2 * math.sin(q0 + q1)
+    h0 = -s2 * (2.0 * v0 * v1 + v1 * v1) + g1 * math.sin(q0) + grav2 + b0 * v0 + f0 * math.tanh(v0 * inv_v)
+    h1 = s2 * v0 * v0 + grav2 + b1 * v1 + f1 * math.tanh(v1 * inv_v)
+    return h0, h1
 
 
 class Controller(ABC):
@@ -271,6 +291,10 @@ class Controller(ABC):
 
     name: ClassVar[str]
     Params: ClassVar[type[ControllerParams]]
+    #: The controller's number in the compiled dispatch (:mod:`low_layer.controllers.kinds`).
+    kind: ClassVar[int]
+    #: Constants of the controller's compiled ``torque`` kernel (set by ``_check_design``; not to be changed).
+    constants: NDArray[np.float64]
 
     def __init__(self, params: ControllerParams | None, plant: Plant, state: ControllerState | None = None) -> None:
         if params is None:
@@ -279,9 +303,19 @@ class Controller(ABC):
             raise ControllerError(f"params: {self.name} expects {self.Params.__name__}, got {type(params).__name__}")
         self.params = params
         self.plant = plant
-        #: Current assistance level in [0, 1] (a plain attribute: the block loop reads it every step).
-        self.assistance: float = self._initial_assistance(state)
+        # the kernel's state: assistance level, then the controller's own two values (levels, integrals)
+        self._s = np.zeros(N_STATE)
+        self._s[0] = self._initial_assistance(state)
         self._check_design()
+
+    @property
+    def assistance(self) -> float:
+        """Current assistance level in [0, 1] (adaptive controllers update it in ``torque``)."""
+        return float(self._s[0])
+
+    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The constants and the state (this controller's own: a compiled loop advances it in place)."""
+        return self.constants, self._s
 
     def _initial_assistance(self, state: ControllerState | None) -> float:
         return 0.0
@@ -292,7 +326,12 @@ class Controller(ABC):
 
     @abstractmethod
     def torque(self, obs: Observation) -> Pair:
-        """Desired exo torque ``(shoulder, elbow)``, N m, before saturation and rate limiting."""
+        """Desired exo torque ``(shoulder, elbow)``, N m, before saturation and rate limiting.
+
+        Each controller's module has the formula as a compiled kernel
+        ``kernel(constants, state, q0, q1, v0, v1, i0, i1, r0, r1, rv0, rv1, ra0, ra1) -> (t0, t1)``
+        (:data:`low_layer.controllers.kinds.KERNEL_ARGS`); ``torque`` calls it on :meth:`arrays`.
+        """
 
     @property
     def state(self) -> ControllerState:

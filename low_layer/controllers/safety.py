@@ -23,11 +23,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from ..jit import compiled
 from .base import ControllerError, Observation, Pair, check_param
 
-__all__ = ["SafetyEvent", "SafetyLimits", "Supervisor"]
+__all__ = ["SafetyEvent", "SafetyLimits", "Supervisor", "slew", "within_limits"]
 
 
 @dataclass(frozen=True)
@@ -113,13 +114,36 @@ class Supervisor:
         self._lim = (float(lim[0]), float(lim[1]))
         self._lo = tuple(float(x) for x in rng[:, 0] + self.limits.range_margin)
         self._hi = tuple(float(x) for x in rng[:, 1] - self.limits.range_margin)
-        self._step = self.limits.rate_limit * dt
         self._imax = self.limits.max_interaction
         v = float(self.limits.max_speed)
-        self._bounds = (self._lo[0], self._hi[0], self._lo[1], self._hi[1], v, *map(float, self._imax))
+        bounds = (self._lo[0], self._hi[0], self._lo[1], self._hi[1], v, *map(float, self._imax))
+        #: Constants of :func:`within_limits` and :func:`slew`: the bounds, the motor limits, the rate step.
+        self.constants: NDArray[np.float64] = np.array((*bounds, *self._lim, self.limits.rate_limit * dt))
         t0 = np.zeros(2) if tau0 is None else np.clip(np.asarray(tau0, dtype=np.float64), -lim, lim)
-        self.last: Pair = (float(t0[0]), float(t0[1]))
-        self.event: SafetyEvent | None = None
+        self._s = np.array((float(t0[0]), float(t0[1]), 0.0))  # last torque, stopped (1.0)
+        self._event: SafetyEvent | None = None
+
+    @property
+    def last(self) -> Pair:
+        """The torque applied last, N m."""
+        x0, x1 = self._s[:2].tolist()
+        return x0, x1
+
+    @property
+    def event(self) -> SafetyEvent | None:
+        """The latched safety stop, if any."""
+        return self._event
+
+    @event.setter
+    def event(self, value: SafetyEvent | None) -> None:
+        self._event = value
+        self._s[2] = 0.0 if value is None else 1.0
+
+    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The constants and the state ``(last0, last1, stopped)`` (this supervisor's own: a compiled loop
+        advances it in place and sets ``stopped``; :attr:`event` is then set from :meth:`violation`).
+        """  # noqa: D205
+        return self.constants, self._s
 
     @property
     def torque_limit(self) -> Pair:
@@ -131,8 +155,8 @@ class Supervisor:
         """Whether a safety stop has latched."""
         return self.event is not None
 
-    def _violation(self, obs: Observation, tau: Pair) -> SafetyEvent:
-        """The first limit ``obs``/``tau`` violate (called once the fast test in :meth:`filter` failed)."""
+    def violation(self, obs: Observation, tau: Pair) -> SafetyEvent:
+        """The first limit ``obs``/``tau`` violate, described (once :func:`within_limits` has failed)."""
         q, dq, ti = obs.q, obs.dq, obs.tau_int
         lo, hi, imax, vmax = self._lo, self._hi, self._imax, self.limits.max_speed
         for j in range(2):
@@ -161,28 +185,42 @@ class Supervisor:
             ``fallback(obs)`` gives the safe command (the transparent controller's ``torque``), used
             after a stop; None: zero torque.
         """
-        if self.event is None:
-            # the safety check's fast path: one chained comparison per limit (NaN fails it too)
-            _, (q0, q1), (v0, v1), (i0, i1) = obs[:4]
-            lo0, hi0, lo1, hi1, vmax, imax0, imax1 = self._bounds
-            if not (
-                lo0 <= q0 <= hi0
-                and lo1 <= q1 <= hi1
-                and -vmax <= v0 <= vmax
-                and -vmax <= v1 <= vmax
-                and -imax0 <= i0 <= imax0
-                and -imax1 <= i1 <= imax1
-                and -math.inf < tau[0] + tau[1] < math.inf
-            ):
-                self.event = self._violation(obs, tau)
-        if self.event is not None:
+        c = self.constants
+        if self._event is None:
+            (q0, q1), (v0, v1), (i0, i1) = obs.q, obs.dq, obs.tau_int
+            if not within_limits(c, q0, q1, v0, v1, i0, i1, tau[0], tau[1]):
+                self.event = self.violation(obs, tau)
+        if self._event is not None:
             tau = (0.0, 0.0) if fallback is None else fallback(obs)
-        (l0, l1), step = self._lim, self._step
-        p0, p1 = self.last
-        x0, x1 = tau
-        x0 = l0 if x0 > l0 else -l0 if x0 < -l0 else x0
-        x1 = l1 if x1 > l1 else -l1 if x1 < -l1 else x1
-        x0 = p0 + step if x0 > p0 + step else p0 - step if x0 < p0 - step else x0
-        x1 = p1 + step if x1 > p1 + step else p1 - step if x1 < p1 - step else x1
-        self.last = (x0, x1)
-        return self.last
+        x0, x1 = slew(c, self._s, tau[0], tau[1])
+        return x0, x1
+
+
+@compiled
+def within_limits(
+    c: NDArray[np.float64], q0: float, q1: float, v0: float, v1: float, i0: float, i1: float, t0: float, t1: float
+) -> bool:
+    """The safety check: angles, speeds and interaction torques within ``c``'s bounds, a finite command (NaN fails)."""
+    lo0, hi0, lo1, hi1, vmax, imax0, imax1 = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+    return (
+        lo0 <= q0 <= hi0
+        and lo1 <= q1 <= hi1
+        and -vmax <= v0 <= vmax
+        and -vmax <= v1 <= vmax
+        and -imax0 <= i0 <= imax0
+        and -imax1 <= i1 <= imax1
+        and -math.inf < t0 + t1 < math.inf
+    )
+
+
+@compiled
+def slew(c: NDArray[np.float64], s: NDArray[np.float64], x0: float, x1: float) -> tuple[float, float]:
+    """Saturate at the motor limits ``c[7:9]``, then rate-limit by ``c[9]`` from the last torque ``s[:2]`` (updated)."""
+    l0, l1, step = c[7], c[8], c[9]
+    p0, p1 = s[0], s[1]
+    x0 = l0 if x0 > l0 else -l0 if x0 < -l0 else x0
+    x1 = l1 if x1 > l1 else -l1 if x1 < -l1 else x1
+    x0 = p0 + step if x0 > p0 + step else p0 - step if x0 < p0 - step else x0
+    x1 = p1 + step if x1 > p1 + step else p1 - step if x1 < p1 - step else x1
+    s[0], s[1] = x0, x1
+    return x0, x1

@@ -12,10 +12,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import Controller, ControllerParams, Observation, Pair, check_param, compensation_fn
+import numpy as np
+from numpy.typing import NDArray
+
+from ..jit import compiled
+from .base import Controller, ControllerParams, Observation, Pair, check_param, compensation, compensation_constants
 from .design import check_coupled_loop
 
-__all__ = ["Transparent", "TransparentParams"]
+__all__ = ["Transparent", "TransparentParams", "transparent_torque"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,7 @@ class Transparent(Controller):
     """Gravity, friction and inertia compensation of the exo alone; no assistance."""
 
     name = "transparent"
+    kind = 3
     Params = TransparentParams
 
     def _check_design(self) -> None:
@@ -53,11 +58,22 @@ class Transparent(Controller):
         assert isinstance(p, TransparentParams)
         for joint in self.plant.coupled_joints():
             check_coupled_loop(joint, kp=0.0, kd=0.0, kf=p.force_gain, dt=self.plant.dt, controller=self.name)
-        self._comp = compensation_fn(self.plant.exo, p.friction_scale, p.friction_velocity)
-        self._kf = p.force_gain
+        comp = compensation_constants(self.plant.exo, p.friction_scale, p.friction_velocity)
+        self.constants = np.append(comp, p.force_gain)  # compensation, k_f
 
     def torque(self, obs: Observation) -> Pair:  # noqa: D102
-        (q0, q1), (v0, v1), (t0, t1) = obs.q, obs.dq, obs.tau_int
-        c0, c1 = self._comp(q0, q1, v0, v1)
-        k = self._kf
-        return c0 + k * t0, c1 + k * t1
+        (q0, q1), (v0, v1), (i0, i1) = obs.q, obs.dq, obs.tau_int
+        (r0, r1), (rv0, rv1), (ra0, ra1) = obs.q_ref, obs.dq_ref, obs.ddq_ref
+        return transparent_torque(self.constants, self._s, q0, q1, v0, v1, i0, i1, r0, r1, rv0, rv1, ra0, ra1)
+
+
+@compiled
+def transparent_torque(
+    c: NDArray[np.float64], s: NDArray[np.float64],
+    q0: float, q1: float, v0: float, v1: float, i0: float, i1: float,
+    r0: float, r1: float, rv0: float, rv1: float, ra0: float, ra1: float,
+) -> tuple[float, float]:  # fmt: skip
+    """``compensation + k_f tau_int`` (the formula; ``c``: compensation constants, ``k_f``)."""
+    c0, c1 = compensation(c, q0, q1, v0, v1)
+    k = c[8]
+    return c0 + k * i0, c1 + k * i1

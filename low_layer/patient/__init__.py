@@ -12,14 +12,15 @@ One module per effect, composed by :class:`Patient` (:mod:`.generator`):
 ``noise``           signal-dependent coloured motor noise (Harris & Wolpert 1998)
 ``strategies``      the patient agent's actions :data:`STRATEGIES` (active, passive, ...)
 ``generator``       :class:`Patient`, :class:`PatientTorque`, :class:`PatientState`
+``kernel``          the patient's step composed of the effect formulas, compiled (:func:`~.kernel.patient_step`)
 ``recovery``        subpackage: use-dependent recovery across blocks and sessions (``recovery.dynamics``),
                     its parameters and a cohort's spread (``recovery.params``), the practice dose a
                     block gives (``recovery.dose``)
 ==================  ==========================================================================
 
 Joint order ``(shoulder, elbow)``, angles in rad (shoulder flexion from hanging, elbow flexion from
-straight), torques in N m. A new effect goes in its own module (its formula as a function of one joint) and one line of
-``Patient.step``.
+straight), torques in N m. A new effect goes in its own module (its formula as a compiled function of one joint)
+and one line of :func:`~.kernel.patient_step`.
 """
 
 from __future__ import annotations

@@ -35,6 +35,8 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..jit import compiled
+
 __all__ = ["FRESH", "LD", "LR", "FatigueUnit", "endurance_time", "rest", "step"]
 
 #: Controller gains of the 3CC model (Xia & Frey-Law 2008), 1/s.
@@ -45,6 +47,7 @@ LR: Final = 10.0
 FRESH: Final = (0.0, 1.0, 0.0)
 
 
+@compiled
 def step(
     ma: float, mr: float, mf: float, tl: float, F: float, R: float, r: float, dt: float, rest_load: float = 0.0
 ) -> tuple[float, float, float]:
@@ -123,7 +126,7 @@ def rest(fractions: ArrayLike, F: ArrayLike, R: ArrayLike, r: float, duration: f
 
 
 class FatigueUnit:
-    """3CC-r state of the two joints, stepped with plain floats (hot path of the generator).
+    """3CC-r state of the two joints in plain floats, for analysis and tests (the patient's step runs :func:`step`).
 
     :meth:`step` applies :func:`step` (the formula) to each joint.
 

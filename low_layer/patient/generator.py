@@ -14,13 +14,13 @@ then the internal states advance by ``dt``: the fatigue compartments under targe
 mode), the reflex delay line, and the noise processes. ``Kp' = impedance_scale Kp`` and
 ``G' = reflex_scale G`` come from the strategy.
 
-Each effect's formula is written once, in its module, as a function of one joint in plain floats
-(:func:`~.paresis.paretic`, :func:`~.paresis.target_load`, :func:`~.spasticity.stretch_reflex`,
-:func:`~.spasticity.tone`, :func:`~.noise.noise_torque`, :func:`~.slacking.continuous_update`,
-:func:`~.fatigue.step`, :meth:`~.intention.IntentionUnit.command`); :meth:`Patient.step` calls them (length-2
-numpy operations would cost more than the arithmetic), and each module's array functions apply
-the same functions over arrays for tests and analysis. A new effect is a module with its formula
-and one line in :meth:`Patient.step`.
+Each effect's formula is written once, in its module, as a compiled (``numba.njit``) function of
+one joint in plain floats (:func:`~.paresis.paretic`, :func:`~.paresis.target_load`,
+:func:`~.spasticity.stretch_reflex`, :func:`~.spasticity.tone`, :func:`~.noise.noise_torque`,
+:func:`~.slacking.continuous_update`, :func:`~.fatigue.step`, :func:`~.intention.intention_command`);
+:func:`~.kernel.patient_step` composes them on the patient's float64 arrays, and both
+:meth:`Patient.step` and the compiled block loop run it. A new effect is a module with its formula
+and one line in :func:`~.kernel.patient_step` (its constants in :meth:`Patient.__init__`).
 """
 
 from __future__ import annotations
@@ -34,13 +34,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from low_layer.errors import LowLayerError
 
-from .fatigue import FRESH, FatigueUnit
+from .fatigue import FRESH
+from .fatigue import rest as fatigue_rest
 from .intention import ArmBelief, IntentionUnit
-from .noise import NoiseUnit, noise_torque
+from .kernel import N_CONSTANTS, observe_repetition, patient_step
+from .noise import NormalPairs, ou_coefficients
 from .params import PATIENTS, PatientParams
-from .paresis import paretic, target_load
-from .slacking import continuous_alpha, continuous_update, per_repetition_update
-from .spasticity import REST_ANGLE, STRETCH_DIRECTION, DelayLine, stretch_reflex, tone
+from .slacking import continuous_alpha
+from .spasticity import delay_history, delay_steps
 from .strategies import STRATEGIES, Strategy
 
 Pair = tuple[float, float]
@@ -234,45 +235,38 @@ class Patient:
         self.params: Final = p
         self.strategy: Final = s
         self.dt: Final = float(dt)
-        self._time = state.time
-        self._effort = state.effort
         belief = ArmBelief.from_body(p.body_mass, p.body_height)
-        self._intent = IntentionUnit(p.kp, p.kd, belief, p.gravity_belief, p.inertia_belief, s.impedance_scale)
-        self._fatigue = FatigueUnit(p.fatigue_F, p.fatigue_R, p.rest_multiplier, p.rest_load, state.fatigue)
-        self._delay = DelayLine(p.reflex_delay, self.dt, state.reflex_history)
-        self._noise = NoiseUnit(rng, self.dt, p.noise_time_constant, state.noise_state)
-        # the hot path's constants as flat tuples of floats (one unpacking per effect) and its bound methods
-        self._adapt = s.slacking_adapts and p.slacking_mode == "continuous"
-        self._alpha = continuous_alpha(p.slacking_forgetting, self.dt, p.repetition_time)
-        self._paresis = (*map(float, s.drive), *map(float, p.tau_max), *map(float, p.strength), float(s.cocontraction))
-        self._spasticity = (
-            p.reflex_gain[0] * s.reflex_scale,
-            p.reflex_gain[1] * s.reflex_scale,
-            *p.reflex_threshold,
-            *p.reflex_angle_threshold,
-            *p.tone_stiffness,
-            *p.tone_damping,
-        )
-        self._noise_slacking = (
-            p.noise_cv,
-            p.noise_floor,
-            self._alpha,
-            p.slacking_error_saturation,
-            p.slacking_floor,
-            self.dt,
-        )
-        self._command = self._intent.command
-        self._push = self._delay.push
-        self._draw = self._noise.step
-        self._advance_fatigue = self._fatigue.step
+        u = IntentionUnit(p.kp, p.kd, belief, p.gravity_belief, p.inertia_belief, s.impedance_scale)
+        noise_a, noise_b = ou_coefficients(self.dt, p.noise_time_constant)
+        per_repetition = p.slacking_mode == "per_repetition" and s.slacking_adapts
+        constants = (
+            *(u.kp0, u.kp1, u.kd0, u.kd1, u.a1, u.a2, u.a3, u.g1, u.g2, u.gb, u.ib),
+            *s.drive, *p.tau_max, *p.strength, s.cocontraction,
+            p.reflex_gain[0] * s.reflex_scale, p.reflex_gain[1] * s.reflex_scale,
+            *p.reflex_threshold, *p.reflex_angle_threshold, *p.tone_stiffness, *p.tone_damping,
+            p.noise_cv, p.noise_floor, continuous_alpha(p.slacking_forgetting, self.dt, p.repetition_time),
+            p.slacking_error_saturation, p.slacking_floor, self.dt,
+            *p.fatigue_F, *p.fatigue_R, p.rest_multiplier, p.rest_load,
+            noise_a, noise_b, float(s.slacking_adapts and p.slacking_mode == "continuous"), float(per_repetition),
+            p.slacking_forgetting,
+        )  # fmt: skip
+        self._c = np.array(constants, dtype=np.float64)
+        assert self._c.shape == (N_CONSTANTS,)
+        (ma0, _, mf0), (ma1, _, mf1) = state.fatigue.tolist()
+        z0, z1 = state.noise_state.tolist()
+        self._x = np.array((ma0, mf0, ma1, mf1, state.effort, state.time, z0, z1, 0.0), dtype=np.float64)
+        n = delay_steps(p.reflex_delay, self.dt)
+        history = state.reflex_history
+        self._line = history.copy() if history.shape[0] == n else np.zeros((n, 2))
+        self._xi = NormalPairs(rng)
 
     # -- hot path ---------------------------------------------------------------------------
 
     def step(self, q: Pair, dq: Pair, q_ref: Pair, dq_ref: Pair, ddq_ref: Pair) -> tuple[Pair, Pair, Pair]:
         """Patient joint torques now as float pairs, then advance every internal state by ``dt``.
 
-        The hot path of :meth:`torque` (the block runner calls it directly): each effect is the
-        formula function of its module, applied per joint.
+        :func:`~low_layer.patient.kernel.patient_step` on this patient's arrays, with the next pair
+        of normal draws.
 
         Parameters
         ----------
@@ -286,46 +280,24 @@ class Patient:
         voluntary, reflex, noise : tuple of float, length 2
             N m, as in :class:`PatientTorque` (the total is their sum).
         """
-        q0, q1 = q
-        v0, v1 = dq
-        r0, r1 = q_ref
-        rv0, rv1 = dq_ref
-        e0, e1 = r0 - q0, r1 - q1
-        dr0, dr1, tm0, tm1, s0, s1, coc = self._paresis
-        g0, g1, vth0, vth1, qth0, qth1, k0, k1, b0, b1 = self._spasticity
-        cv, nf, alpha, esat, floor, dt = self._noise_slacking
-
-        # intention (x strategy drive x slacking effort), paresis capped by what fatigue leaves
-        fat = self._fatigue
-        if dr0 > 0.0 or dr1 > 0.0:
-            u0, u1 = self._command(e0, e1, rv0 - v0, rv1 - v1, r0, r1, rv0, rv1, ddq_ref[0], ddq_ref[1])
-            w = self._effort
-            u0 *= dr0 * w
-            u1 *= dr1 * w
-            vol0 = paretic(u0, s0, tm0, 1.0 - fat.mf0)
-            vol1 = paretic(u1, s1, tm1, 1.0 - fat.mf1)
-            tl0 = target_load(u0, s0, tm0, coc if dr0 > 0.0 else 0.0)
-            tl1 = target_load(u1, s1, tm1, coc if dr1 > 0.0 else 0.0)
-        else:
-            vol0 = vol1 = tl0 = tl1 = 0.0
-
-        # spasticity: delayed stretch reflex + hypertonic tone
-        vd0, vd1 = self._push(v0, v1)
-        d0, d1 = STRETCH_DIRECTION
-        ref0 = stretch_reflex(vd0, q0, g0, vth0, qth0, d0) + tone(q0, v0, k0, b0, REST_ANGLE[0])
-        ref1 = stretch_reflex(vd1, q1, g1, vth1, qth1, d1) + tone(q1, v1, k1, b1, REST_ANGLE[1])
-
-        # signal-dependent noise
-        z0, z1 = self._draw()
-        n0 = noise_torque(vol0, z0, cv, nf)
-        n1 = noise_torque(vol1, z1, cv, nf)
-
-        # advance states
-        self._advance_fatigue(tl0, tl1, dt)
-        if self._adapt:
-            self._effort = continuous_update(self._effort, math.sqrt(e0 * e0 + e1 * e1), alpha, esat, floor)
-        self._time += dt
+        xi0, xi1 = self._xi.next()
+        vol0, vol1, ref0, ref1, n0, n1 = patient_step(
+            self._c, self._x, self._line, xi0, xi1, q[0], q[1], dq[0], dq[1],
+            q_ref[0], q_ref[1], dq_ref[0], dq_ref[1], ddq_ref[0], ddq_ref[1],
+        )  # fmt: skip
         return (vol0, vol1), (ref0, ref1), (n0, n1)
+
+    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The constants, the state and the reflex delay line :func:`~.kernel.patient_step` runs on.
+
+        The state and the line are this patient's own (a compiled loop advances them in place);
+        the constants are not to be changed.
+        """
+        return self._c, self._x, self._line
+
+    def draws(self, n: int) -> NDArray[np.float64]:
+        """The next ``n`` pairs of normal draws of the motor noise, shape (n, 2), as :meth:`step` would take them."""
+        return self._xi.take(n)
 
     def torque(
         self, t: float, q: ArrayLike, dq: ArrayLike, q_ref: ArrayLike, dq_ref: ArrayLike, ddq_ref: ArrayLike
@@ -371,12 +343,7 @@ class Patient:
         """
         if not (isinstance(error, int | float) and math.isfinite(error) and error >= 0):
             raise PatientError(f"error: RMS tracking error must be a finite number >= 0 rad, got {error!r}")
-        p = self.params
-        if p.slacking_mode == "per_repetition" and self.strategy.slacking_adapts:
-            self._effort = per_repetition_update(
-                self._effort, error, p.slacking_forgetting, p.slacking_error_saturation, p.slacking_floor
-            )
-        return self._effort
+        return float(observe_repetition(self._c, self._x, float(error)))
 
     def rest(self, duration: float) -> None:
         """A pause of ``duration`` s with the arm supported: fatigue recovers (3CC-r, closed form),
@@ -384,43 +351,49 @@ class Patient:
         """  # noqa: D205
         if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
             raise PatientError(f"duration: must be a finite number >= 0 s, got {duration!r}")
-        self._fatigue.rest(float(duration))
-        self._delay.clear()
-        self._noise.reset()
-        self._time += float(duration)
+        p, x = self.params, self._x
+        (x[0], _, x[1]), (x[2], _, x[3]) = fatigue_rest(
+            self.fatigue, p.fatigue_F, p.fatigue_R, p.rest_multiplier, float(duration)
+        ).tolist()
+        self._line[:] = 0.0
+        x[8] = 0.0  # the delay line's next slot
+        x[6] = x[7] = 0.0  # the noise processes
+        x[5] += float(duration)
 
     @property
     def effort(self) -> float:
         """Current slacking effort level in [0, 1]."""
-        return self._effort
+        return float(self._x[4])
 
     @property
     def fatigue(self) -> NDArray[np.float64]:
         """Current ``[MA, MR, MF]`` per joint, shape (2, 3) (a fresh array; cheaper than ``state``)."""
-        return self._fatigue.fractions
+        ma0, mf0, ma1, mf1 = self._x[:4].tolist()
+        return np.array(((ma0, 1.0 - ma0 - mf0, mf0), (ma1, 1.0 - ma1 - mf1, mf1)))
 
     @property
     def active_fatigued(self) -> tuple[float, float, float, float]:
         """Current ``(MA, MF)`` of the shoulder, then of the elbow, as floats (cheaper than :attr:`fatigue`)."""
-        return self._fatigue.active_fatigued
+        ma0, mf0, ma1, mf1 = self._x[:4].tolist()
+        return ma0, mf0, ma1, mf1
 
     @property
     def fatigued_fraction(self) -> float:
         """Current mean fatigued fraction over the two joints."""
-        return self._fatigue.fatigued_fraction
+        return 0.5 * (float(self._x[1]) + float(self._x[3]))
 
     @property
     def time(self) -> float:
         """Simulated time lived through, s."""
-        return self._time
+        return float(self._x[5])
 
     @property
     def state(self) -> PatientState:
         """Snapshot of everything that carries over to the next block."""
         return PatientState(
-            fatigue=self._fatigue.fractions,
-            effort=self._effort,
-            reflex_history=self._delay.history(),
-            noise_state=np.array((self._noise.z0, self._noise.z1)),
-            time=self._time,
+            fatigue=self.fatigue,
+            effort=self.effort,
+            reflex_history=delay_history(self._line, int(self._x[8])),
+            noise_state=self._x[6:8].copy(),
+            time=self.time,
         )

@@ -30,7 +30,9 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["GRAVITY", "WINTER", "ArmBelief", "IntentionUnit", "intended_torque"]
+from ..jit import compiled
+
+__all__ = ["GRAVITY", "WINTER", "ArmBelief", "IntentionUnit", "intended_torque", "intention_command"]
 
 GRAVITY: Final = 9.81
 
@@ -176,7 +178,7 @@ def intended_torque(
 
 
 class IntentionUnit:
-    """The intention controller's command in plain floats (the formula; the generator's hot path).
+    """The intention controller with its constants as floats; :meth:`command` is :func:`intention_command`.
 
     ``u = Kp e + Kd de + i_b (M(q_ref) ddq_ref + c(q_ref, dq_ref)) + g_b G(q_ref)``, the believed
     inverse dynamics written once here: :func:`intended_torque` applies this unit over arrays, and
@@ -212,18 +214,35 @@ class IntentionUnit:
         ddqr0: float,
         ddqr1: float,
     ) -> tuple[float, float]:
-        """``u`` from the errors ``e = q_ref - q``, ``de = dq_ref - dq`` and the reference."""
-        c, s = math.cos(qr1), math.sin(qr1)
-        a2c = self.a2 * c
-        m11, m12 = self.a1 + 2.0 * a2c, self.a3 + a2c
-        h = self.a2 * s
-        ib, gb = self.ib, self.gb
-        s12 = self.g2 * math.sin(qr0 + qr1)
-        ff0 = ib * (m11 * ddqr0 + m12 * ddqr1 - h * (2.0 * dqr0 * dqr1 + dqr1 * dqr1)) + gb * (
-            self.g1 * math.sin(qr0) + s12
-        )
-        ff1 = ib * (m12 * ddqr0 + self.a3 * ddqr1 + h * dqr0 * dqr0) + gb * s12
-        return self.kp0 * e0 + self.kd0 * de0 + ff0, self.kp1 * e1 + self.kd1 * de1 + ff1
+        """``u`` from the errors ``e = q_ref - q``, ``de = dq_ref - dq`` and the reference (the formula:
+        :func:`intention_command`).
+        """  # noqa: D205
+        return intention_command(
+            self.kp0, self.kp1, self.kd0, self.kd1, self.a1, self.a2, self.a3, self.g1, self.g2, self.gb, self.ib,
+            e0, e1, de0, de1, qr0, qr1, dqr0, dqr1, ddqr0, ddqr1,
+        )  # fmt: skip
+
+
+@compiled
+def intention_command(
+    kp0: float, kp1: float, kd0: float, kd1: float, a1: float, a2: float, a3: float, g1: float, g2: float,
+    gb: float, ib: float,
+    e0: float, e1: float, de0: float, de1: float,
+    qr0: float, qr1: float, dqr0: float, dqr1: float, ddqr0: float, ddqr1: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The intention command (the formula), ``u = Kp e + Kd de + i_b (M ddq_ref + c) + g_b G`` at the reference.
+
+    ``kp*, kd*`` are the gains, ``a1, a2, a3, g1, g2`` :attr:`ArmBelief.constants`, ``gb, ib`` the
+    gravity and inertia beliefs; ``e = q_ref - q``, ``de = dq_ref - dq`` and the reference.
+    """
+    c, s = math.cos(qr1), math.sin(qr1)
+    a2c = a2 * c
+    m11, m12 = a1 + 2.0 * a2c, a3 + a2c
+    h = a2 * s
+    s12 = g2 * math.sin(qr0 + qr1)
+    ff0 = ib * (m11 * ddqr0 + m12 * ddqr1 - h * (2.0 * dqr0 * dqr1 + dqr1 * dqr1)) + gb * (g1 * math.sin(qr0) + s12)
+    ff1 = ib * (m12 * ddqr0 + a3 * ddqr1 + h * dqr0 * dqr0) + gb * s12
+    return kp0 * e0 + kd0 * de0 + ff0, kp1 * e1 + kd1 * de1 + ff1
 
 
 def _feedforward(

@@ -23,18 +23,21 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["BATCH", "NoiseUnit", "noise_sigma", "noise_std", "noise_torque"]
+from ..jit import compiled
+
+__all__ = ["BATCH", "NormalPairs", "noise_sigma", "noise_std", "noise_torque", "ou_coefficients", "ou_step"]
 
 #: Normal pairs drawn from the generator at a time.
 BATCH: Final = 512
 
 
+@compiled
 def noise_torque(tau_vol: float, z: float, cv: float, floor: float = 0.0) -> float:
     """Noise torque of one joint, ``sigma(tau_vol) z``, N m (the formula).
 
     ``sigma = cv |tau_vol|``, or with a constant ``floor > 0`` ``sqrt(floor^2 + (cv tau_vol)^2)`` while
     the joint produces voluntary torque (no voluntary torque, no voluntary noise); ``z`` is the unit
-    coloured process of :class:`NoiseUnit`.
+    coloured process (:func:`ou_step`).
     """
     if floor > 0.0:
         return math.sqrt(floor * floor + (cv * tau_vol) ** 2) * z if tau_vol != 0.0 else 0.0
@@ -54,44 +57,59 @@ def noise_std(tau_vol: ArrayLike, cv: float, floor: float = 0.0) -> NDArray[np.f
     return np.asarray(_SIGMA(tau_vol, cv, floor), dtype=np.float64)
 
 
-class NoiseUnit:
-    """Two coloured unit-variance noise processes driven by a seeded generator.
+def ou_coefficients(dt: float, time_constant: float) -> tuple[float, float]:
+    """``(a, b)`` of the exactly discretised unit Ornstein-Uhlenbeck process: ``a = exp(-dt / tau_n)``
+    (0 for white noise, ``tau_n = 0``), ``b = sqrt(1 - a^2)``.
+    """  # noqa: D205
+    a = math.exp(-dt / time_constant) if time_constant > 0 else 0.0
+    return a, math.sqrt(1.0 - a * a)
+
+
+@compiled
+def ou_step(z: float, a: float, b: float, xi: float) -> float:
+    """One step of the unit coloured process, ``a z + b xi`` with ``xi ~ N(0, 1)`` (the formula)."""
+    return a * z + b * xi
+
+
+class NormalPairs:
+    """Unit normal pairs ``xi`` from a seeded generator, drawn :data:`BATCH` pairs at a time.
+
+    The pairs come in the same order however many are taken at once (:meth:`take`) or one by one
+    (:meth:`next`): the same generator gives the same noise, bit for bit.
 
     Parameters
     ----------
     rng : numpy.random.Generator
-        Source of randomness.
-    dt : float
-        Step, s.
-    time_constant : float
-        OU time constant ``tau_n``, s (0 gives white noise).
-    z : array_like, shape (2,), optional
-        Initial process values (default 0).
     """
 
-    __slots__ = ("_a", "_b", "_buf", "_i", "_rng", "z0", "z1")
+    __slots__ = ("_buf", "_i", "_rng")
 
-    def __init__(self, rng: np.random.Generator, dt: float, time_constant: float, z: ArrayLike | None = None) -> None:
+    def __init__(self, rng: np.random.Generator) -> None:
         self._rng = rng
-        self._a = math.exp(-dt / time_constant) if time_constant > 0 else 0.0
-        self._b = math.sqrt(1.0 - self._a * self._a)
-        self._buf: list[list[float]] = []
-        self._i = BATCH
-        z0, z1 = (0.0, 0.0) if z is None else np.asarray(z, dtype=np.float64).reshape(2).tolist()
-        self.z0, self.z1 = float(z0), float(z1)
+        self._buf: NDArray[np.float64] = np.zeros((0, 2))
+        self._i = 0
 
-    def step(self) -> tuple[float, float]:
-        """Advance both processes by ``dt`` and return their new values."""
-        if self._i == BATCH:
-            self._buf = self._rng.standard_normal((BATCH, 2)).tolist()
-            self._i = 0
-        x0, x1 = self._buf[self._i]
+    def _refill(self) -> None:
+        self._buf = self._rng.standard_normal((BATCH, 2))
+        self._i = 0
+
+    def next(self) -> tuple[float, float]:
+        """The next pair as floats."""
+        if self._i == self._buf.shape[0]:
+            self._refill()
+        x0, x1 = self._buf[self._i].tolist()
         self._i += 1
-        a, b = self._a, self._b
-        self.z0 = a * self.z0 + b * x0
-        self.z1 = a * self.z1 + b * x1
-        return self.z0, self.z1
+        return x0, x1
 
-    def reset(self) -> None:
-        """Set the processes to 0 (after a rest)."""
-        self.z0 = self.z1 = 0.0
+    def take(self, n: int) -> NDArray[np.float64]:
+        """The next ``n`` pairs, shape (n, 2)."""
+        out = np.empty((n, 2))
+        done = 0
+        while done < n:
+            if self._i == self._buf.shape[0]:
+                self._refill()
+            m = min(n - done, self._buf.shape[0] - self._i)
+            out[done : done + m] = self._buf[self._i : self._i + m]
+            self._i += m
+            done += m
+        return out

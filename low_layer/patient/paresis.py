@@ -13,9 +13,9 @@ that is being asked for, ``TL_j = min(|s_j u_j| / (s_j tau_max_j), 1) = min(|u_j
 i.e. the fraction of the remaining motor pool that is recruited (0 for a joint with ``s_j = 0``),
 plus the strategy's co-contraction cost on a driven joint.
 
-:func:`paretic` and :func:`target_load` are the formulas, for one joint in plain floats: the
-generator calls them every patient step. :func:`paretic_torque` and :func:`target_loads` apply
-the same functions over arrays.
+:func:`paretic` and :func:`target_load` are the formulas, for one joint in plain floats, compiled
+(``numba.njit``): the patient's step (:func:`~.kernel.patient_step`) calls them.
+:func:`paretic_torque` and :func:`target_loads` apply the same functions over arrays.
 
 ``tau_max`` defaults are healthy adult male isometric flexion maxima (shoulder 55 N m, elbow 65 N m;
 Harbo, Brincks & Andersen 2012 give means of this order; holding the unloaded arm at 90 deg uses
@@ -27,9 +27,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..jit import compiled
+
 __all__ = ["paretic", "paretic_torque", "target_load", "target_loads"]
 
 
+@compiled
 def paretic(u: float, strength: float, tau_max: float, capacity: float) -> float:
     """Voluntary torque of one joint, ``s * clip(u, -c tau_max, c tau_max)``, N m (the formula).
 
@@ -48,6 +51,7 @@ def paretic(u: float, strength: float, tau_max: float, capacity: float) -> float
     return strength * (c if u > c else -c if u < -c else u)
 
 
+@compiled
 def target_load(u: float, strength: float, tau_max: float, cocontraction: float = 0.0) -> float:
     """Fatigue target load of one joint, ``min(|u| / tau_max + cocontraction, 1)`` (0 if ``strength == 0``).
 

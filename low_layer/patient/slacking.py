@@ -32,9 +32,12 @@ from __future__ import annotations
 
 import math
 
+from ..jit import compiled
+
 __all__ = ["continuous_alpha", "continuous_update", "per_repetition_update", "settled_effort"]
 
 
+@compiled
 def per_repetition_update(
     effort: float, error: float, forgetting: float, error_saturation: float, floor: float
 ) -> float:
@@ -48,6 +51,7 @@ def continuous_alpha(forgetting: float, dt: float, repetition_time: float) -> fl
     return 1.0 - math.pow(forgetting, dt / repetition_time)
 
 
+@compiled
 def continuous_update(effort: float, error: float, alpha: float, error_saturation: float, floor: float) -> float:
     """One step of the continuous form: ``w + alpha (min(|e| / e_sat, 1) - w)``, at least ``floor``.
 

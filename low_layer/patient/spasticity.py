@@ -18,8 +18,9 @@ Gain, threshold, K and B come from the Modified Ashworth level through :data:`AS
 (elbow values; the shoulder uses :data:`SHOULDER_FACTOR` of them). See the package README for the
 reasoning behind each number.
 
-:func:`stretch_reflex` and :func:`tone` are the formulas, for one joint in plain floats: the
-generator calls them every patient step. :func:`reflex_torque` and :func:`tone_torque` apply the
+:func:`stretch_reflex` and :func:`tone` are the formulas, for one joint in plain floats, compiled
+(``numba.njit``): the patient's step (:func:`~.kernel.patient_step`) calls them, with the reflex
+delay line of :func:`delay_push`. :func:`reflex_torque` and :func:`tone_torque` apply the
 same functions over arrays.
 """
 
@@ -33,6 +34,8 @@ from typing import Final, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..jit import compiled
+
 __all__ = [
     "ASHWORTH_LEVELS",
     "ASHWORTH_TABLE",
@@ -40,7 +43,9 @@ __all__ = [
     "SHOULDER_FACTOR",
     "STRETCH_DIRECTION",
     "AshworthRow",
-    "DelayLine",
+    "delay_history",
+    "delay_push",
+    "delay_steps",
     "reflex_torque",
     "stretch_reflex",
     "tone",
@@ -106,6 +111,7 @@ REST_ANGLE: Final = (0.17, 1.87)
 _T = TypeVar("_T", float, NDArray[np.float64])
 
 
+@compiled
 def stretch_reflex(
     dq_delayed: float, q: float, gain: float, threshold: float, angle_threshold: float, direction: float
 ) -> float:
@@ -128,6 +134,7 @@ def stretch_reflex(
     return -direction * gain * x if x > 0.0 and direction * (q - angle_threshold) > 0.0 else 0.0
 
 
+@compiled
 def tone(q: _T, dq: _T, stiffness: _T | float, damping: _T | float, rest: _T | float) -> _T:
     """Hypertonic spring-damper torque, ``-(K (q - q_rest) + B dq)``, N m (the formula).
 
@@ -193,61 +200,32 @@ def tone_torque(
     return np.asarray(_TONE(q, dq, stiffness, damping, rest), dtype=np.float64)
 
 
-class DelayLine:
-    """Fixed-delay line for the two joint velocities (a ring buffer of ``n = round(delay / dt)`` samples).
+@compiled
+def delay_push(buffer: NDArray[np.float64], at: int, v0: float, v1: float) -> tuple[float, float, int]:
+    """Store ``(v0, v1)`` in a delay line and return the sample from ``n`` pushes ago and the next slot.
 
-    ``push(v0, v1)`` stores the current sample and returns the one from ``n`` steps ago, i.e. the
-    signal ``delay`` seconds late (zero before any history, or the ``history`` given). With ``n = 0``
-    it passes the signal through.
+    A fixed delay of ``n = round(delay / dt)`` samples (:func:`delay_steps`) is a ring buffer of
+    shape (n, 2) written at slot ``at``: the value returned is the joint velocity ``delay`` seconds
+    late (zero before any history). With ``n = 0`` the signal passes through.
 
-    Parameters
-    ----------
-    delay : float
-        Delay, s, >= 0.
-    dt : float
-        Sample period, s, > 0.
-    history : array_like, shape (n, 2), optional
-        Past samples, oldest first (e.g. from a previous block); ignored if its length is not ``n``.
+    Returns
+    -------
+    (out0, out1, next_at) : float, float, int
     """
+    n = buffer.shape[0]
+    if n == 0:
+        return v0, v1, at
+    out0, out1 = buffer[at, 0], buffer[at, 1]
+    buffer[at, 0] = v0
+    buffer[at, 1] = v1
+    return out0, out1, (at + 1) % n
 
-    __slots__ = ("_b0", "_b1", "_i", "_n")
 
-    def __init__(self, delay: float, dt: float, history: ArrayLike | None = None) -> None:
-        self._n = int(round(delay / dt))
-        self._i = 0
-        h = None if history is None else np.asarray(history, dtype=np.float64).reshape(-1, 2)
-        if h is not None and h.shape[0] == self._n:
-            self._b0 = h[:, 0].tolist()
-            self._b1 = h[:, 1].tolist()
-        else:
-            self._b0 = [0.0] * self._n
-            self._b1 = [0.0] * self._n
+def delay_steps(delay: float, dt: float) -> int:
+    """Length of the reflex delay line, ``round(delay / dt)`` samples."""
+    return int(round(delay / dt))
 
-    @property
-    def steps(self) -> int:
-        """Delay in samples."""
-        return self._n
 
-    def push(self, v0: float, v1: float) -> tuple[float, float]:
-        """Store ``(v0, v1)`` and return the sample from ``steps`` calls ago."""
-        if self._n == 0:
-            return v0, v1
-        i = self._i
-        out0, out1 = self._b0[i], self._b1[i]
-        self._b0[i] = v0
-        self._b1[i] = v1
-        self._i = (i + 1) % self._n
-        return out0, out1
-
-    def history(self) -> NDArray[np.float64]:
-        """The stored samples, oldest first, shape (steps, 2) (a copy)."""
-        i = self._i
-        b0 = self._b0[i:] + self._b0[:i]
-        b1 = self._b1[i:] + self._b1[:i]
-        return np.array([b0, b1], dtype=np.float64).T.reshape(self._n, 2)
-
-    def clear(self) -> None:
-        """Forget the history (the limb has been at rest)."""
-        self._b0 = [0.0] * self._n
-        self._b1 = [0.0] * self._n
-        self._i = 0
+def delay_history(buffer: NDArray[np.float64], at: int) -> NDArray[np.float64]:
+    """The samples of a delay line written next at ``at``, oldest first, shape (n, 2) (a copy)."""
+    return np.roll(buffer, -at, axis=0) if buffer.shape[0] else np.zeros((0, 2))

@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from low_layer import BlockResult, LowLevelState, run_block
 from low_layer.batch import BlockJob, run_blocks
-from low_layer.batch.kernels import math_tanh
 from low_layer.controllers import ControllerState, SafetyLimits
 from low_layer.controllers.assist_as_needed import AssistAsNeededParams
 from low_layer.controllers.resistive import ResistiveParams
@@ -145,12 +145,20 @@ def test_blocks_chain_through_their_final_states() -> None:
         )
 
 
-def test_numpy_transcendentals_match_the_scalar_path() -> None:
-    """The kernels take sin/cos from numpy and tanh from math: numpy's must round as math's."""
+@njit
+def _compiled_transcendentals(x: np.ndarray) -> np.ndarray:
+    out = np.empty((3, x.shape[0]))
+    for i in range(x.shape[0]):
+        out[0, i], out[1, i], out[2, i] = math.sin(x[i]), math.cos(x[i]), math.tanh(x[i])
+    return out
+
+
+def test_compiled_transcendentals_round_as_pythons_math() -> None:
+    """The compiled formulas take sin, cos and tanh from the C library, as Python's math does."""
     x = np.random.default_rng(0).uniform(-8.0, 8.0, 20_000)
-    for f, g in ((np.sin, math.sin), (np.cos, math.cos)):
-        assert np.array_equal(f(x), np.array([g(v) for v in x.tolist()]))
-    assert np.array_equal(math_tanh(x.reshape(-1, 2)).ravel(), np.array([math.tanh(v) for v in x.tolist()]))
+    got = _compiled_transcendentals(x)
+    for row, f in zip(got, (math.sin, math.cos, math.tanh), strict=True):
+        assert np.array_equal(row, np.array([f(v) for v in x.tolist()]))
 
 
 def test_empty_and_bad_jobs() -> None:

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from low_layer import CONTROLLERS, PATIENTS, STRATEGIES, BlockMetrics, BlockResult, LowLevelState, rest, run_block
-from low_layer.block import CONTROL_DT
 from low_layer.controllers import ControllerState
 from low_layer.exercise import Exercise
 from low_layer.patient import PatientParams
+from low_layer.rates import CONTROL_DT
 
 
 def _finite_metrics(r: BlockResult) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from low_layer.arm import ArmExo
-from low_layer.block import CONTROL_DT, run_block
+from low_layer.block import run_block
 from low_layer.controllers import (
     CONTROLLERS,
     ControllerError,
@@ -21,6 +21,7 @@ from low_layer.controllers import (
     make_controller,
 )
 from low_layer.controllers.design import CoupledJoint, check_coupled_loop, design_pid
+from low_layer.rates import CONTROL_DT
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,315 @@
+"""Setting blocks up and running them: the one driver of the compiled loop, for one block or a batch.
+
+:func:`setup_block` places the arm and builds the patient, the controller, its transparent
+fallback and the supervisor from the carried-over state, and plans the reference
+(:class:`BlockSetup`). :func:`simulate` runs any number of set-up blocks together through the
+compiled loop (:func:`low_layer.loop.run_periods`; every block keeps its own ``MjData``), reads
+MuJoCo's warning counters every :data:`~low_layer.rates.WARN_EVERY` control periods, describes safety
+stops (:meth:`~low_layer.controllers.Supervisor.violation`) and divergences
+(:func:`~low_layer.arm.divergence`), and assembles each block's trace, metrics and final state.
+:func:`~low_layer.block.run_block` is :func:`simulate` of one block and
+:func:`~low_layer.batch.run_blocks` of many: a block's result does not depend on what it is run with.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .arm import MAX_SPEED, ArmExo, cuff_torques, divergence
+from .controllers import (
+    Controller,
+    ControllerParams,
+    ControllerState,
+    Observation,
+    SafetyLimits,
+    Supervisor,
+    Transparent,
+    make_controller,
+)
+from .exercise import BlockReference, Exercise, block_reference
+from .loop import DIVERGED, ROW_FIELDS, SLOTS, WARNED, run_periods
+from .metrics import block_metrics
+from .model import BODY_NAMES
+from .patient import Patient, PatientParams, Strategy
+from .rates import CONTROL_DT, PATIENT_DT, PATIENT_EVERY, POSE_EVERY, physics_steps
+from .results import BlockError, BlockEvent, BlockResult, BlockTrace, LowLevelState, readonly
+
+if TYPE_CHECKING:
+    from .block import BlockPhysics
+
+__all__ = ["BlockSetup", "setup_block", "simulate"]
+
+_STATUS, _N, _VALID, _PER_REP, _SEG_REP, _STOP = (
+    ROW_FIELDS.index(f) for f in ("status", "n", "valid", "per_rep", "seg_rep", "stop")
+)
+_EVENT = ROW_FIELDS.index("t")
+_SLOT_MODEL, _SLOT_DATA, _SLOT_QPOS, _SLOT_XPOS, _SLOT_XQUAT, _SLOT_WARN = (
+    SLOTS.index(f) for f in ("model", "data", "qpos", "xpos", "xquat", "warnings")
+)
+
+
+@dataclass
+class BlockSetup:
+    """A block ready to run (:func:`setup_block`): what it is, and the components it is run with.
+
+    Attributes
+    ----------
+    controller, strategy, patient_params, duration, seed
+        The block's resolved arguments.
+    arm : ArmExo
+        Its own ``MjData``, placed at the start state.
+    patient, controller_obj, fallback, supervisor
+        The components (the fallback is the transparent controller a safety stop switches to).
+    reference : BlockReference
+        The exercise's reference at every control period.
+    substeps : ndarray, shape (n,)
+        Physics steps after each control period.
+    memory : dict
+        Controller states carried over, by controller name.
+    qpos_start : ndarray, shape (nq,)
+    """
+
+    controller: str
+    strategy: Strategy
+    patient_params: PatientParams
+    duration: float
+    seed: int
+    arm: ArmExo
+    patient: Patient
+    controller_obj: Controller
+    fallback: Transparent
+    supervisor: Supervisor
+    reference: BlockReference
+    substeps: NDArray[np.intp]
+    memory: dict[str, ControllerState]
+    qpos_start: NDArray[np.float64]
+
+    @property
+    def periods(self) -> int:
+        """Control periods in the block."""
+        return int(self.substeps.shape[0])
+
+
+def setup_block(
+    name: str,
+    strat: Strategy,
+    params: PatientParams,
+    duration: float,
+    seed: int,
+    state: LowLevelState | None,
+    exercise: Exercise,
+    controller_params: ControllerParams | None,
+    safety: SafetyLimits | None,
+    physics: BlockPhysics,
+) -> BlockSetup:
+    """Place the arm, build patient, controller and supervisor from the carried-over state, plan the reference.
+
+    The arguments are :func:`~low_layer.block.run_block`'s, checked (:func:`~low_layer.block.check_block_args`).
+    """
+    arm = ArmExo(physics.model)
+    state_in = LowLevelState() if state is None else state
+    if state_in.qpos is None:
+        arm.set_pose(exercise.target_array[0])
+        if state_in.qvel is not None:
+            arm.reset(qpos=arm.qpos(), qvel=state_in.qvel)
+    else:
+        arm.reset(qpos=state_in.qpos, qvel=state_in.qvel)
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+    pat = Patient(params, strat, dt=PATIENT_DT, rng=rng, state=state_in.patient)
+    memory = {m.name: m for m in state_in.memory}
+    memory.setdefault(state_in.controller.name, state_in.controller)
+    plant = physics.plant
+    ctrl = make_controller(name, plant, controller_params, memory.get(name))
+    sup = Supervisor(plant.torque_limit, plant.joint_range, CONTROL_DT, safety, tau0=state_in.tau_exo)
+    n_ctrl = max(1, round(duration / CONTROL_DT))
+    ref = block_reference(exercise, np.arange(n_ctrl) * CONTROL_DT, arm.q())
+    steps = physics_steps(n_ctrl, physics.model.opt.timestep)
+    fallback = Transparent(None, plant)
+    return BlockSetup(
+        name, strat, params, float(duration), int(seed), arm, pat, ctrl, fallback, sup, ref, steps, memory, arm.qpos()
+    )
+
+
+def _index(setups: Sequence[BlockSetup]) -> NDArray[np.intp]:
+    ix = setups[0].arm.index
+    if any(s.arm.index != ix for s in setups):
+        raise BlockError("jobs: models with different joint or actuator addresses cannot share a batch")
+    pairs = (ix.human_qpos, ix.exo_qpos, ix.human_dof, ix.exo_dof, ix.human_actuators, ix.exo_actuators)
+    return np.array([a for p in pairs for a in p], dtype=np.intp)
+
+
+def simulate(setups: Sequence[BlockSetup]) -> list[BlockResult]:
+    """Run set-up blocks together; the result of each, in order (each as if run alone, bit for bit)."""
+    if not setups:
+        return []
+    index = _index(setups)
+    arms = [s.arm for s in setups]
+    datas = [a.data for a in arms]
+    m0 = arms[0].model
+    nq, nv, nbody = m0.nq, m0.nv, m0.nbody
+    ev = list(arms[0].index.exo_dof)
+    rows = np.zeros((len(setups), len(ROW_FIELDS)))
+    records = []
+    for i, s in enumerate(setups):
+        n = s.periods
+        rows[i, _N] = n
+        rows[i, _PER_REP] = float(s.patient_params.slacking_mode == "per_repetition" and s.strategy.slacking_adapts)
+        rows[i, _SEG_REP] = float(s.reference.repetition[0])
+        records.append(
+            (
+                np.zeros((n, nq + 2 * nv + 3)),
+                np.zeros((-(-n // PATIENT_EVERY), 6)),
+                np.zeros((-(-n // POSE_EVERY), 4 + 7 * nbody)),
+            )
+        )
+    for a in arms:
+        a.new_warnings()  # count MuJoCo warnings from here
+    keep: list[NDArray[np.generic]] = []  # every array the loop is given by address, alive until it returns
+    ptrs = np.zeros((len(setups), len(SLOTS)), dtype=np.intp)
+    dims = np.zeros((len(setups), len(SLOTS)), dtype=np.intp)
+    for i, s in enumerate(setups):
+        d = s.arm.data
+        ref = s.reference
+        arrays = (
+            d.qpos, d.qvel, d.qfrc_passive, d.ctrl, d.xpos, d.xquat,
+            np.concatenate([ref.q, ref.dq, ref.ddq], axis=1),
+            np.ascontiguousarray(ref.repetition, dtype=np.intp),
+            np.ascontiguousarray(s.substeps, dtype=np.intp),
+            *s.patient.arrays(),
+            s.patient.draws(-(-s.periods // PATIENT_EVERY)),
+            *s.controller_obj.arrays(), *s.fallback.arrays(), *s.supervisor.arrays(),
+            *records[i],
+        )  # fmt: skip
+        for slot, x in enumerate(arrays, start=_SLOT_QPOS):
+            if not x.flags.c_contiguous:
+                raise BlockError(f"jobs[{i}]: {SLOTS[slot]} is not a contiguous array")
+            ptrs[i, slot], dims[i, slot] = x.ctypes.data, x.size if slot in (_SLOT_XPOS, _SLOT_XQUAT) else x.shape[0]
+            keep.append(x)
+        warn = d.warning.number  # a view into mjData: mjWarningStat {lastinfo, number}, stride 2 int32
+        ptrs[i, _SLOT_WARN], dims[i, _SLOT_WARN] = warn.ctypes.data, 2 * warn.shape[0] - 1
+        keep.append(warn)
+        ptrs[i, _SLOT_MODEL], ptrs[i, _SLOT_DATA] = s.arm.model._address, d._address
+    run_periods(
+        0,
+        max(s.periods for s in setups),
+        ptrs,
+        dims,
+        index,
+        rows,
+        np.array([d.warning.number for d in datas], dtype=np.int64),
+        np.array([a.model.dof_damping[ev] for a in arms], dtype=np.float64),
+        np.array([s.controller_obj.kind for s in setups], dtype=np.intp),
+    )
+    del keep
+    return [_result(s, records[i], rows[i], _events(s, rows[i])) for i, s in enumerate(setups)]
+
+
+def _events(s: BlockSetup, row: NDArray[np.float64]) -> list[BlockEvent]:
+    """The block's events after its loop, in time order: a safety stop, then a divergence (state or warning)."""
+    events = []
+    if row[_STOP]:
+        t, q0, q1, v0, v1, i0, i1, t0, t1 = row[_EVENT:].tolist()
+        obs = Observation(t, (q0, q1), (v0, v1), (i0, i1), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+        s.supervisor.event = ev = s.supervisor.violation(obs, (t0, t1))
+        events.append(BlockEvent(ev.time, f"safety_stop:{ev.kind}", ev.message + "; ramping to transparent"))
+    t = int(row[_VALID]) * CONTROL_DT
+    if row[_STATUS] == DIVERGED:
+        why = divergence(s.arm.data.qpos, s.arm.data.qvel, MAX_SPEED)
+        events.append(BlockEvent(t, "diverged", f"simulation diverged ({why}); block stopped"))
+    elif row[_STATUS] == WARNED:
+        warns = s.arm.new_warnings()
+        events.append(BlockEvent(t, "mujoco_warning", f"MuJoCo warnings raised: {list(warns)}"))
+        why = "MuJoCo warning: " + ", ".join(warns)
+        events.append(BlockEvent(t, "diverged", f"simulation diverged ({why}); block stopped"))
+    return events
+
+
+def _trace(
+    s: BlockSetup, rc: NDArray[np.float64], rp: NDArray[np.float64], rf: NDArray[np.float64], n: int
+) -> BlockTrace:
+    """The block's :class:`~low_layer.results.BlockTrace` from the loop's records of ``n`` periods (vectorized)."""
+    m, ix = s.arm.model, s.arm.index
+    nq, nv, nb = m.nq, m.nv, m.nbody
+    rc, rp, rf = rc[:n], rp[: -(-n // PATIENT_EVERY)], rf[: -(-n // POSE_EVERY)]
+    qpos, qvel = rc[:, :nq], rc[:, nq : nq + nv]
+    tau_int = cuff_torques(
+        np.ascontiguousarray(rc[:, nq + nv : nq + 2 * nv]), np.ascontiguousarray(qvel), m.dof_damping
+    )
+    ma_mf = rf[:, :4].reshape(-1, 2, 2)  # (frame, joint, [MA, MF])
+    fractions = np.stack([ma_mf[..., 0], 1.0 - ma_mf[..., 0] - ma_mf[..., 1], ma_mf[..., 1]], axis=-1)
+    bodies = list(ix.bodies)
+
+    def held(cols: slice) -> NDArray[np.float64]:
+        return readonly(np.repeat(rp[:, cols], PATIENT_EVERY, axis=0)[:n])
+
+    return BlockTrace(
+        time=readonly(np.arange(n) * CONTROL_DT),
+        q=readonly(qpos[:, list(ix.human_qpos)]),
+        dq=readonly(qvel[:, list(ix.human_dof)]),
+        q_ref=readonly(s.reference.q[:n]),
+        q_exo=readonly(qpos[:, list(ix.exo_qpos)]),
+        tau_human=held(slice(4, 6)),
+        tau_voluntary=held(slice(0, 2)),
+        tau_reflex=held(slice(2, 4)),
+        tau_exo=readonly(rc[:, nq + 2 * nv : nq + 2 * nv + 2].copy()),
+        tau_interaction=readonly(tau_int[:, list(ix.human_dof)]),
+        fatigue=readonly(np.repeat(fractions, POSE_EVERY, axis=0)[:n]),
+        assistance=readonly(rc[:, nq + 2 * nv + 2].copy()),
+        body_names=BODY_NAMES,
+        body_time=readonly(np.arange(0, n, POSE_EVERY) * CONTROL_DT),
+        body_pos=readonly(rf[:, 4 : 4 + 3 * nb].reshape(-1, nb, 3)[:, bodies]),
+        body_quat=readonly(rf[:, 4 + 3 * nb :].reshape(-1, nb, 4)[:, bodies]),
+    )
+
+
+def _final_state(s: BlockSetup, rc: NDArray[np.float64], n: int, diverged: bool) -> LowLevelState:
+    """What carries over: patient and controller state, the arm's pose, the last torque, controller memory.
+
+    After a divergence the arm restarts at rest at the last valid pose (zeros if none is finite).
+    """
+    nq = len(s.qpos_start)
+    if diverged:
+        qpos = rc[n - 1, :nq].copy() if n else s.qpos_start.copy()
+        if not np.isfinite(qpos).all():
+            qpos = np.zeros(nq)
+        qvel, tau_last = np.zeros(s.arm.model.nv), np.zeros(2)
+    else:
+        qpos, qvel, tau_last = s.arm.qpos(), s.arm.qvel(), np.asarray(s.supervisor.last, dtype=np.float64)
+    cstate = s.controller_obj.state
+    memory = dict(s.memory)
+    memory[cstate.name] = cstate
+    return LowLevelState(s.patient.state, cstate, qpos, qvel, tau_last, tuple(memory.values()))
+
+
+def _result(
+    s: BlockSetup, rec: tuple[NDArray[np.float64], ...], row: NDArray[np.float64], events: list[BlockEvent]
+) -> BlockResult:
+    """What a block returns after its loop (``row``: its loop state, :data:`~low_layer.loop.ROW_FIELDS`)."""
+    n = int(row[_VALID])
+    diverged = row[_STATUS] in (DIVERGED, WARNED)
+    status = "diverged" if diverged else "safety_stop" if row[_STOP] else "ok"
+    trace = _trace(s, rec[0], rec[1], rec[2], n)
+    metrics = block_metrics(
+        trace,
+        fatigue=s.patient.fatigued_fraction,
+        assistance=s.controller_obj.assistance,
+        effort_level=s.patient.effort,
+        valid_duration=n * CONTROL_DT if diverged else s.duration,
+    )
+    return BlockResult(
+        controller=s.controller,
+        strategy=s.strategy.name,
+        patient=s.patient_params.name,
+        seed=s.seed,
+        duration=s.duration,
+        status=status,
+        events=tuple(events),
+        metrics=metrics,
+        trace=trace,
+        final_state=_final_state(s, rec[0], n, diverged),
+    )
