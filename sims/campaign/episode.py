@@ -16,8 +16,8 @@ import pandas as pd
 
 from high_layer.model import CaMDP, RewardRule
 from high_layer.transitions.load import TRANSITION_COLUMNS
-from sims.episode.rows import transitions_frame
 from sims.episode.loop import drive
+from sims.episode.rows import transitions_frame
 from sims.episode.stepper import EpisodeStepper
 
 __all__ = ["EpisodeTask", "cohort", "cohort_patient", "episode_returns", "model_episode", "simulate_episode"]

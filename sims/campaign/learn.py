@@ -28,41 +28,45 @@ from sims.campaign.config import CampaignConfig
 __all__ = ["campaign_abstraction", "exploration_schedule", "policy_key", "solve_grid", "spec_path", "start_policy"]
 
 
-def campaign_abstraction(config: CampaignConfig) -> Any:
-    """The abstraction that rates the campaign's blocks (:attr:`CampaignConfig.abstraction`)."""
-    if config.abstraction == "clinical":
-        from sims.clinical.abstraction import ClinicalAbstraction
+def campaign_abstraction(config: CampaignConfig) -> str:
+    """The abstraction that rates the campaign's blocks: a design name of :data:`sims.episode.designs.DESIGNS`.
 
-        return ClinicalAbstraction()
-    from sims.abstraction import Abstraction
-
-    return Abstraction()
+    An :class:`~sims.episode.config.EpisodeConfig` resolves it (its abstraction, block duration and
+    supported rest between blocks: none for ``nihss``, 60 s for ``clinical``, the regime its shipped
+    spec was estimated in and the trial's).
+    """
+    return config.abstraction
 
 
 def spec_path(config: CampaignConfig) -> Path:
     """The spec file (sizes, labels, gamma, reward rule): ``config.spec``, else the abstraction's shipped one."""
     if config.spec:
         return Path(config.spec)
-    if config.abstraction == "clinical":
-        return Path(__file__).resolve().parents[1] / "data" / "clinical_camdp.json"
-    from sims.episode.setup import default_spec_path
+    from sims.episode.designs import design_named
 
-    return Path(default_spec_path())
+    return design_named(config.abstraction).spec_path
 
 
-def start_policy(spec: CaMDP) -> tuple[np.ndarray, np.ndarray]:
-    """The shipped default policy when it fits the spec, else the first action everywhere."""
-    from sims.episode.setup import default_policy_path
+def start_policy(spec: CaMDP, config: CampaignConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Where co-adaptation (and epsilon-greedy exploration) starts.
 
-    path = default_policy_path()
-    if path.exists():
-        try:
-            from high_layer.policy_io import load_policy
+    ``nihss``: the shipped ``default_policy.json`` when it fits the spec (as campaigns always did);
+    ``clinical``: the first action everywhere (``active`` with a ``transparent`` robot), not the shipped
+    ``clinical_policy.json``, so that nothing learned from the shipped estimate's exploration enters a
+    closed loop that must learn from its own. A policy that does not fit the spec: the first action everywhere.
+    """
+    from sims.episode.designs import design_named
 
-            pi0, pi1 = load_policy(path, spec)
-            return check_policy(spec, pi0, pi1)
-        except ValueError:
-            pass
+    if config is None or config.abstraction == "nihss":
+        path = design_named("nihss").policy_path
+        if path.exists():
+            try:
+                from high_layer.policy_io import load_policy
+
+                pi0, pi1 = load_policy(path, spec)
+                return check_policy(spec, pi0, pi1)
+            except ValueError:
+                pass
     S0, Ss, S1 = spec.state_shape
     return check_policy(spec, np.zeros((S0, Ss), int), np.zeros((S1, Ss), int))
 
@@ -73,7 +77,7 @@ def exploration_schedule(config: CampaignConfig, spec: CaMDP) -> Any:
 
     if config.exploration == "random":
         return RandomSchedule()
-    pi0, pi1 = start_policy(spec)
+    pi0, pi1 = start_policy(spec, config)
     return EpsilonGreedySchedule(pi0.tolist(), pi1.tolist(), config.epsilon)
 
 
@@ -83,7 +87,7 @@ def policy_key(pi0: np.ndarray, pi1: np.ndarray) -> str:
     return "policy_" + hashlib.sha1(digits.encode()).hexdigest()[:10]
 
 
-def solve_grid(model: CaMDP, etas: tuple[float, ...]) -> list[dict[str, Any]]:
+def solve_grid(model: CaMDP, etas: tuple[float, ...], config: CampaignConfig | None = None) -> list[dict[str, Any]]:
     """Co-adapt on ``model`` once per relative ``eta``; one JSON-ready dict per eta (see the module docstring).
 
     Returns
@@ -92,7 +96,7 @@ def solve_grid(model: CaMDP, etas: tuple[float, ...]) -> list[dict[str, Any]]:
         ``eta, eta_abs, pi0, pi1, outcome, iterations, model_switches_a0, model_switches_a1,
         model_value, key`` (:func:`policy_key`).
     """
-    start0, start1 = start_policy(model)
+    start0, start1 = start_policy(model, config)
     scale = float(np.mean(np.abs(evaluate_policy(model, start0, start1).V))) or 1.0
     solved = []
     for eta in etas:

@@ -169,7 +169,7 @@ def _run_phases(
     # 3. solve on the estimate, over the eta grid
     t0 = time.perf_counter()
     model = est.model
-    solved = solve_grid(model, config.etas)
+    solved = solve_grid(model, config.etas, config)
     learned = next(s for s in solved if s["eta"] == config.eta_learned)
     timings["solve_s"] = time.perf_counter() - t0
 

@@ -20,6 +20,7 @@ from sims.campaign.episode import cohort_patient
 from sims.campaign.runner import run_campaign
 from sims.campaign.store import sha256_file
 from sims.cli.main import main
+from sims.episode.designs import DESIGNS
 from sims.episode.setup import default_spec_path
 from sims.exploration import EXPLORATION_SEED
 from sims.trial.config import COHORT_SEED_OFFSET
@@ -83,7 +84,7 @@ def test_campaign_judges_its_learned_policy_in_a_held_out_trial(closed):
         if c["ci"][0] is not None:
             assert c["ci"][0] <= c["difference"] <= c["ci"][1]
     # the trial ran the learned policy itself: the file holds the solve at eta_learned
-    pol = load_policy(out / "trial" / "learned_policy.json", load_camdp(default_spec_path()))
+    pol = load_policy(out / "trial" / "learned_policy.json", load_camdp(DESIGNS["nihss"].spec_path))
     assert np.array_equal(pol.pi0, report["learned"]["pi0"]) and np.array_equal(pol.pi1, report["learned"]["pi1"])
     played = full["policies"]["learned"]["describe"]
     assert (played["pi0"], played["pi1"]) == (report["learned"]["pi0"], report["learned"]["pi1"])
@@ -262,12 +263,28 @@ def test_cli_closed_loop_and_its_errors(tmp_path, capsys):
     assert not (tmp_path / "bad").exists()
 
 
+def test_campaign_learns_in_the_clinical_abstraction(tmp_path):
+    res = _run(tiny(abstraction="clinical", evaluate=("trial",)), tmp_path / "k")
+    report = json.loads((tmp_path / "k" / "campaign.json").read_text())
+    assert not res.failed and report["config"]["abstraction"] == "clinical"
+    assert tuple(report["labels"]["A0"]) == ("active", "rest") and len(report["learned"]["pi0"]) == 3  # S0
+    full = json.loads((tmp_path / "k" / "trial" / "trial.json").read_text())
+    played = full["policies"]["learned"]["describe"]
+    assert played["policy"] == "clinical-decentralized" and played["abstraction"].endswith("ClinicalAbstraction")
+    assert "rest" in full["policies"]["random"]["actions"]  # the clinical spec's random policy rests too
+    assert "abstraction `clinical`" in (tmp_path / "k" / "summary.md").read_text()
+
+
 # -- the real simulator ---------------------------------------------------------------------------------
 @pytest.mark.slow
-def test_mujoco_campaign_closed_loop(tmp_path):
-    cfg = tiny(simulator="mujoco", episodes=3, blocks=2, block_duration=4.0, evaluate=("trial",), trial_blocks=1)
+@pytest.mark.parametrize("abstraction", ["nihss", "clinical"])
+def test_mujoco_campaign_closed_loop(tmp_path, abstraction):
+    cfg = tiny(simulator="mujoco", episodes=3, blocks=2, block_duration=4.0, evaluate=("episodes", "trial"),
+               trial_blocks=1, abstraction=abstraction)  # fmt: skip
     res = _run(cfg, tmp_path / "m")
     assert not res.failed and len(res.transitions) == 6
-    trial = json.loads((tmp_path / "m" / "campaign.json").read_text())["trial"]
+    report = json.loads((tmp_path / "m" / "campaign.json").read_text())
+    trial = report["trial"]
     assert set(trial["comparisons"]) == BASELINES and trial["run"]["courses_ok"] == 12
     assert sum(trial["policies"]["learned"]["actions"].values()) == pytest.approx(1.0)
+    assert set(report["comparisons"]) == {"always_assist_as_needed", "always_transparent", "random_switching"}
