@@ -1,4 +1,4 @@
-"""The simulated stroke patient: a joint-torque generator for the human arm, in pure numpy.
+"""The simulated stroke patient: a joint-torque generator for the human arm (numpy and compiled formulas).
 
 One module per effect, composed by :class:`Patient` (:mod:`.generator`):
 

@@ -12,9 +12,10 @@ from scipy.optimize import brentq
 
 from low_layer.patient import PATIENTS, STRATEGIES, ArmBelief, Patient, PatientParams
 from low_layer.patient import fatigue as fat
+from low_layer.patient.noise import BATCH, NormalPairs
 from low_layer.patient.paresis import paretic_torque
 from low_layer.patient.slacking import per_repetition_update
-from low_layer.patient.spasticity import reflex_torque, tone_torque
+from low_layer.patient.spasticity import delay_history, delay_push, reflex_torque, tone_torque
 
 Z = np.zeros(2)
 
@@ -320,3 +321,25 @@ def test_presets_match_nihss_posture() -> None:
     assert 25 < sag["moderate"] < 50  # NIHSS 2: some effort against gravity, cannot keep 90 deg
     assert sag["severe"] > 60  # NIHSS 3: limb falls
     assert settle(PatientParams()) < 1.0  # healthy: no drift
+
+
+def test_normal_pairs_come_in_the_generator_order_however_they_are_taken() -> None:
+    """The block loop takes a block's noise draws at once, Patient.step one pair at a time: same pairs."""
+    one = NormalPairs(np.random.default_rng(11))
+    singles = np.array([one.next() for _ in range(2 * BATCH + 7)])
+    at_once = NormalPairs(np.random.default_rng(11))
+    mixed = np.concatenate([at_once.take(3), at_once.take(BATCH), at_once.take(BATCH + 4)])
+    rng = np.random.default_rng(11)
+    batches = np.concatenate([rng.standard_normal((BATCH, 2)) for _ in range(3)])[: 2 * BATCH + 7]
+    assert np.array_equal(singles, batches) and np.array_equal(mixed, batches)
+
+
+def test_the_delay_line_returns_the_sample_from_n_pushes_ago() -> None:
+    line = np.zeros((3, 2))
+    at, out = 0, []
+    for k in range(7):
+        o0, o1, at = delay_push(line, at, float(k), -float(k))
+        out.append((o0, o1))
+    assert out == [(0.0, 0.0)] * 3 + [(float(k), -float(k)) for k in range(4)]
+    assert delay_history(line, at).tolist() == [[4.0, -4.0], [5.0, -5.0], [6.0, -6.0]]  # oldest first
+    assert delay_push(np.zeros((0, 2)), 0, 1.5, 2.5) == (1.5, 2.5, 0)  # no delay: passes through
