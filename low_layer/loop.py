@@ -30,7 +30,7 @@ from __future__ import annotations
 import glob
 import math
 import os
-from typing import Final
+from typing import Any, Final
 
 import llvmlite.binding as llvm
 import mujoco
@@ -112,16 +112,16 @@ SLOTS: Final = (
 ) = range(len(SLOTS))  # fmt: skip
 
 
-def _pointer(target: types.Type):  # type: ignore[no-untyped-def]
+def _pointer(target: types.Type) -> Any:
     """An intrinsic that reads an integer address as a pointer to ``target`` (for ``numba.carray``)."""
 
     @intrinsic
-    def as_pointer(typingctx, address):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001
+    def as_pointer(typingctx: Any, address: Any) -> Any:
         if not isinstance(address, types.Integer):
             return None
         sig = types.CPointer(target)(address)
 
-        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
             return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
 
         return sig, codegen
