@@ -1,4 +1,7 @@
-"""Regenerate the default rehabilitation CaMDP spec ``sims/data/rehab_camdp.json`` from simulated rollouts.
+"""Regenerate the NIHSS-like rehabilitation CaMDP spec ``sims/data/rehab_camdp.json`` from simulated rollouts.
+
+(The ``nihss`` design of :mod:`sims.episode.designs`; the default spec is the clinical one,
+:mod:`sims.clinical.build`.)
 
 Method (seeded, so the files are reproducible): for every patient preset (mild, moderate, severe)
 run ``--episodes`` (6) episodes of ``--blocks`` (12) blocks of ``--block-duration`` (20) s with uniformly random
@@ -35,7 +38,8 @@ from high_layer.policy_io import save_policy
 from high_layer.spec import save_camdp
 from high_layer.transitions.schema import empty_transitions
 from sims.abstraction import Abstraction
-from sims.episode.loop import EpisodeConfig, RandomSchedule, default_policy_path, default_spec_path, run_episode
+from sims.episode.designs import DESIGNS
+from sims.episode.loop import EpisodeConfig, RandomSchedule, run_episode
 
 __all__ = ["build_spec", "clinical_prior", "clinical_prior_factors", "main", "placeholder_spec", "rollouts"]
 
@@ -120,6 +124,7 @@ def rollouts(*, episodes: int, blocks: int, block_duration: float, seed: int) ->
                 block_duration=block_duration,
                 episode=k,
                 schedule=RandomSchedule(),
+                abstraction="nihss",
             )
             tables.append(run_episode(cfg, spec=spec).transitions)
             k += 1
@@ -134,8 +139,8 @@ def main() -> None:
     parser.add_argument("--block-duration", type=float, default=20.0, help="seconds per block (default 20)")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--prior-weight", type=float, default=2.0)
-    parser.add_argument("--out", type=Path, default=default_spec_path())
-    parser.add_argument("--policy-out", type=Path, default=default_policy_path())
+    parser.add_argument("--out", type=Path, default=DESIGNS["nihss"].spec_path)
+    parser.add_argument("--policy-out", type=Path, default=DESIGNS["nihss"].policy_path)
     parser.add_argument("--table-out", type=Path, default=None, help="also write the pooled table (.csv/.parquet)")
     args = parser.parse_args()
     start = time.perf_counter()

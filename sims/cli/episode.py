@@ -47,7 +47,7 @@ __all__ = ["add_arguments", "block_header", "block_line", "default_schedule", "m
 DEFAULT_BLOCK_DURATION: Final = None
 #: The names of :data:`sims.episode.designs.DESIGNS` and its default (a test checks they agree).
 ABSTRACTIONS: Final = ("clinical", "nihss")
-DEFAULT_ABSTRACTION: Final = "nihss"
+DEFAULT_ABSTRACTION: Final = "clinical"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

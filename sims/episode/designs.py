@@ -83,7 +83,7 @@ DESIGNS: Final = {
     "nihss": EpisodeDesign("nihss", Abstraction, "rehab_camdp.json", "default_policy.json", 20.0, 0.0),
 }
 #: The design of an episode on built-in defaults.
-DEFAULT_DESIGN: Final = "nihss"
+DEFAULT_DESIGN: Final = "clinical"
 
 
 def design_named(name: str) -> EpisodeDesign:

@@ -60,9 +60,9 @@ def trial_cohort(config: TrialConfig) -> list[tuple[Any, Any]]:
 
 def _policies(config: TrialConfig, given: Mapping[str, TrialPolicy] | None = None) -> dict[str, TrialPolicy]:
     """Every policy of the config: parsed from its name, or taken from ``given`` (by name)."""
-    from sims.episode.setup import default_spec_path
+    from sims.episode.designs import DESIGNS
 
-    spec = load_camdp(config.spec or default_spec_path())
+    spec = load_camdp(config.spec or DESIGNS["nihss"].spec_path)
     shape = Abstraction().state_shape
     from sims.clinical.abstraction import PARTICIPATION_LABELS  # a clinical spec (sims.clinical) also fits
 

@@ -180,7 +180,9 @@ def test_broken_pipe_is_a_quiet_exit(tmp_path):
 def test_episode_bad_input_is_one_line_before_anything(files, capsys, args, needles):
     before = _tree(files)
     args = [a.format(d=files) for a in args]
-    _one_line_error(capsys, ["episode", "--blocks", "1", "--block-duration", "4", *args], *needles)
+    _one_line_error(
+        capsys, ["episode", "--abstraction", "nihss", "--blocks", "1", "--block-duration", "4", *args], *needles
+    )
     assert _tree(files) == before
 
 

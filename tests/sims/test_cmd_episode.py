@@ -38,26 +38,31 @@ def test_cli_small_episode_reads_back(tmp_path, capsys):
 
 def test_cli_default_policy_and_fixed(tmp_path, capsys):
     out = tmp_path / "p.rrd"
-    assert main(["episode", "--blocks", "2", "--block-duration", "4", "--out", str(out), "--no-progress"]) == 0
-    assert "policy default_policy.json" in capsys.readouterr().out  # the shipped policy of the spec
+    argv = ["episode", "--blocks", "2", "--block-duration", "4", "--rest", "5", "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    # the default: the clinical abstraction, its shipped policy, the rest between blocks
+    assert "clinical abstraction, policy clinical_policy.json, 5 s supported rest between blocks" in text
     assert len(load_transitions(out)) == 2
+    nihss = ["episode", "--abstraction", "nihss", "--blocks", "1", "--block-duration", "4", "--no-record"]
+    assert main([*nihss, "--no-progress"]) == 0
+    assert "nihss abstraction, policy default_policy.json" in capsys.readouterr().out
+    assert main([*nihss, "--schedule", "fixed:passive_tracking,passive"]) == 0
+    assert "passive_tracking" in capsys.readouterr().out
     assert (
         main(
-            [
-                "episode",
-                "--blocks",
-                "1",
-                "--block-duration",
-                "4",
-                "--no-record",
-                "--no-progress",
-                "--schedule",
-                "fixed:passive_tracking,passive",
-            ]
+            ["episode", "--blocks", "1", "--block-duration", "4", "--no-record", "--schedule", "fixed:rest,transparent"]
         )
         == 0
     )
-    assert "passive_tracking" in capsys.readouterr().out
+    assert "rest       transparent" in capsys.readouterr().out
+
+
+def test_cli_abstraction_names_are_the_designs():
+    from sims.cli.episode import ABSTRACTIONS, DEFAULT_ABSTRACTION
+    from sims.episode.designs import DEFAULT_DESIGN, DESIGNS
+
+    assert tuple(DESIGNS) == ABSTRACTIONS and DEFAULT_ABSTRACTION == DEFAULT_DESIGN
 
 
 @pytest.mark.parametrize(
@@ -67,6 +72,13 @@ def test_cli_default_policy_and_fixed(tmp_path, capsys):
         (["--schedule", "fixed:warp_drive,active"], "unknown controller 'warp_drive'"),
         (["--policy", "missing.json"], "--policy missing.json: no such file"),
         (["--blocks", "0"], "--blocks: expected a positive integer, got 0"),
+        (["--abstraction", "fancy"], "--abstraction: invalid choice: 'fancy' (choose from 'clinical', 'nihss')"),
+        (["--rest", "-1"], "--rest: expected a number from 0 to 3600, got -1"),
+        (["--schedule", "fixed:passive,transparent"], "strategy 'passive' is not an action of the spec"),
+        (
+            ["--abstraction", "clinical", "--spec", "sims/data/rehab_camdp.json"],
+            "but the clinical abstraction rates blocks into 3 x 9 x 3; give --abstraction nihss",
+        ),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path, capsys, args, needle):

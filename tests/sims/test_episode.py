@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import pickle
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 from high_layer.spec import load_camdp
 from high_layer.transitions.load import TRANSITION_COLUMNS
 from sims.abstraction import Abstraction
+from sims.episode.designs import DESIGNS
 from sims.episode.loop import (
     EpisodeConfig,
     FixedSchedule,
@@ -21,21 +23,28 @@ from sims.episode.loop import (
 )
 
 BLOCK_S = 4.0
+#: These tests check the episode's rules on the NIHSS-like design (the clinical default: test_stepper_clinical.py).
+Config = functools.partial(EpisodeConfig, abstraction="nihss")
 
 
 @pytest.fixture(scope="module")
 def spec():
-    return load_camdp(default_spec_path())
+    return load_camdp(DESIGNS["nihss"].spec_path)
 
 
 def test_default_spec_and_policy_load(spec):
     assert spec.state_shape == (3, 5, 3)
     assert spec.labels.A1 == ("transparent", "assist_as_needed", "passive_tracking", "resistive")
-    PolicySchedule.from_file(default_policy_path(), spec).check(spec)
+    PolicySchedule.from_file(DESIGNS["nihss"].policy_path, spec).check(spec)
+    # the default is the clinical design: its spec and policy, by the default paths
+    clinical = load_camdp(default_spec_path())
+    assert clinical.state_shape == (3, 9, 3) and clinical.labels.A0 == ("active", "rest")
+    assert default_policy_path() == DESIGNS["clinical"].policy_path
+    PolicySchedule.from_file(default_policy_path(), clinical).check(clinical)
 
 
 def test_same_seed_same_transitions():
-    cfg = EpisodeConfig(blocks=3, seed=11, block_duration=BLOCK_S, schedule=RandomSchedule())
+    cfg = Config(blocks=3, seed=11, block_duration=BLOCK_S, schedule=RandomSchedule())
     a = run_episode(cfg)
     b = run_episode(pickle.loads(pickle.dumps(cfg)))
     assert tuple(a.transitions.columns) == TRANSITION_COLUMNS
@@ -50,7 +59,7 @@ def test_same_seed_same_transitions():
 
 
 def test_patient_state_carries_over():
-    cfg = EpisodeConfig(blocks=2, seed=1, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
+    cfg = Config(blocks=2, seed=1, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
     res = run_episode(cfg)
     f0, f1 = (b.features["fatigue"] for b in res.blocks)
     assert f1 >= f0  # fatigue accumulates over the session (no reset between blocks)
@@ -60,20 +69,20 @@ def test_patient_state_carries_over():
 def test_policy_schedule_follows_policy(spec):
     pi0 = np.ones((3, 5), dtype=int)  # passive everywhere
     pi1 = np.full((3, 5), 2)  # passive_tracking everywhere
-    res = run_episode(EpisodeConfig(blocks=2, block_duration=4.0, schedule=PolicySchedule(pi0, pi1)), spec=spec)
+    res = run_episode(Config(blocks=2, block_duration=4.0, schedule=PolicySchedule(pi0, pi1)), spec=spec)
     assert {(b.strategy, b.controller) for b in res.blocks} == {("passive", "passive_tracking")}
 
 
 def test_bad_inputs_raise_value_errors(spec):
     with pytest.raises(ValueError, match="unknown controller 'nope'"):
-        run_episode(EpisodeConfig(blocks=1, schedule=FixedSchedule("nope", "active")), spec=spec)
+        run_episode(Config(blocks=1, schedule=FixedSchedule("nope", "active")), spec=spec)
     with pytest.raises(ValueError, match="pi0: expected shape"):
-        run_episode(EpisodeConfig(blocks=1, schedule=PolicySchedule(np.zeros((2, 2), int), np.zeros((3, 5), int))))
+        run_episode(Config(blocks=1, schedule=PolicySchedule(np.zeros((2, 2), int), np.zeros((3, 5), int))))
     small = dataclasses.replace(spec, labels=dataclasses.replace(spec.labels, A1=("transparent", "x", "y", "z")))
     with pytest.raises(ValueError, match="not low-layer strategies"):
-        run_episode(EpisodeConfig(blocks=1), spec=small)
+        run_episode(Config(blocks=1), spec=small)
     with pytest.raises(ValueError, match="blocks"):
-        EpisodeConfig(blocks=-1)
+        Config(blocks=-1)
 
 
 def _patient(**kw):
@@ -89,7 +98,7 @@ UNSTABLE = {"kp": (5000.0, 5000.0), "kd": (500.0, 500.0), "tau_max": (1e5, 1e5),
 
 
 def test_safety_stop_is_recorded_and_episode_goes_on(tmp_path):
-    cfg = EpisodeConfig(
+    cfg = Config(
         blocks=2, block_duration=BLOCK_S, patient=_patient(**SPASTIC), schedule=FixedSchedule("transparent", "active")
     )
     res = run_episode(cfg, recording=tmp_path / "s.rrd")
@@ -105,7 +114,7 @@ def test_safety_stop_is_recorded_and_episode_goes_on(tmp_path):
 
 
 def test_diverged_blocks_are_skipped_and_episode_goes_on():
-    cfg = EpisodeConfig(blocks=6, seed=2, block_duration=BLOCK_S, patient=_patient(**UNSTABLE), max_failures=10)
+    cfg = Config(blocks=6, seed=2, block_duration=BLOCK_S, patient=_patient(**UNSTABLE), max_failures=10)
     res = run_episode(cfg)
     diverged = [b.block for b in res.blocks if b.status == "diverged"]
     assert diverged and len(diverged) < 6 and res.ended == "completed"
@@ -118,7 +127,7 @@ def test_diverged_blocks_are_skipped_and_episode_goes_on():
 
 
 def test_too_many_divergences_end_the_episode_cleanly(tmp_path):
-    cfg = EpisodeConfig(
+    cfg = Config(
         blocks=5,
         block_duration=BLOCK_S,
         patient=_patient(**UNSTABLE),

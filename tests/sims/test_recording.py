@@ -25,7 +25,16 @@ BLOCK_S = 4.0
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "episode.rrd"
-    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=RandomSchedule())
+    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=RandomSchedule(), abstraction="nihss")
+    result = run_episode(cfg, recording=path)
+    return path, result
+
+
+@pytest.fixture(scope="module")
+def recorded_evenly(tmp_path_factory):
+    """Three blocks of the same controller and strategy: about a third of the file each."""
+    path = tmp_path_factory.mktemp("even") / "episode.rrd"
+    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=FixedSchedule("assist_as_needed", "active"))
     result = run_episode(cfg, recording=path)
     return path, result
 
@@ -103,8 +112,8 @@ def _load_warned(paths, **kw):
     return table, [str(w.message) for w in caught if issubclass(w.category, IncompleteInputWarning)]
 
 
-def test_truncated_and_garbage_recordings(recorded, tmp_path):
-    path, _ = recorded
+def test_truncated_and_garbage_recordings(recorded_evenly, tmp_path):
+    path, _ = recorded_evenly  # (a random schedule's blocks can differ in size: half the file may hold none)
     full = load_transitions(path)
     data = path.read_bytes()
     cut = tmp_path / "cut.rrd"
@@ -445,11 +454,11 @@ def test_disk_full_and_read_only_end_in_one_line(tmp_path):
 
 def test_the_stored_spec_reads_back_even_from_a_cut_recording(recorded, tmp_path):
     from high_layer.spec import camdp_from_dict, load_camdp
-    from sims.episode.loop import default_spec_path
+    from sims.episode.designs import DESIGNS
     from sims.recording.reader import recording_spec
 
     path, _ = recorded
-    shipped = load_camdp(default_spec_path())
+    shipped = load_camdp(DESIGNS["nihss"].spec_path)
     assert camdp_from_dict(recording_spec(path)).sizes == shipped.sizes
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 3])

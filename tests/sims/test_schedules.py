@@ -11,13 +11,13 @@ import pytest
 
 from high_layer.model import ModelError
 from high_layer.spec import load_camdp
-from sims.episode.setup import default_policy_path, default_spec_path
+from sims.episode.designs import DESIGNS
 from sims.schedules import EpsilonGreedySchedule, FixedSchedule, PolicySchedule, RandomSchedule
 
 
 @pytest.fixture(scope="module")
 def spec():
-    return load_camdp(default_spec_path())  # S = 3 x 5 x 3, A0 = (active, passive), A1 = 4 controllers
+    return load_camdp(DESIGNS["nihss"].spec_path)  # S = 3 x 5 x 3, A0 = (active, passive), A1 = 4 controllers
 
 
 def _policy(spec, seed=0):
@@ -44,7 +44,7 @@ def test_policy_schedule_reads_each_agent_its_own_observation(spec):
 
 
 def test_policy_schedule_from_file_and_bad_shapes(spec, tmp_path):
-    shipped = PolicySchedule.from_file(default_policy_path(), spec)
+    shipped = PolicySchedule.from_file(DESIGNS["nihss"].policy_path, spec)
     shipped.check(spec)
     pi0, pi1 = _policy(spec, 1)
     path = tmp_path / "p.json"

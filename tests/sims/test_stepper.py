@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pandas as pd
@@ -13,19 +14,22 @@ from sims import RehabParallelEnv
 from sims.abstraction import Abstraction
 from sims.campaign.episode import EpisodeTask, model_episode
 from sims.episode.backends import ModelBackend
-from sims.episode.loop import EpisodeConfig, FixedSchedule, RandomSchedule, default_spec_path, drive, run_episode
+from sims.episode.designs import DESIGNS
+from sims.episode.loop import EpisodeConfig, FixedSchedule, RandomSchedule, drive, run_episode
 from sims.episode.rows import transitions_frame
 from sims.episode.seeds import EpisodeSeeds, block_seed
 from sims.episode.stepper import EpisodeStepper
 
 BLOCK_S = 4.0
+#: These tests check the episode's rules on the NIHSS-like design (the clinical default: test_stepper_clinical.py).
+Config = functools.partial(EpisodeConfig, abstraction="nihss")
 # absurd voluntary PD gains and torque: the simulation diverges in some blocks (a real failure mode)
 UNSTABLE = {"kp": (5000.0, 5000.0), "kd": (500.0, 500.0), "tau_max": (1e5, 1e5), "strength": (1.0, 1.0)}
 
 
 @pytest.fixture(scope="module")
 def spec():
-    return load_camdp(default_spec_path())
+    return load_camdp(DESIGNS["nihss"].spec_path)
 
 
 def _unstable():
@@ -72,7 +76,7 @@ class _SeedLog:
 
 # -- loop and env --------------------------------------------------------------------------
 def test_loop_and_env_give_identical_transitions_diverged_blocks_included():
-    cfg = EpisodeConfig(blocks=4, seed=0, block_duration=BLOCK_S, patient=_unstable(), max_failures=10)
+    cfg = Config(blocks=4, seed=0, block_duration=BLOCK_S, patient=_unstable(), max_failures=10)
     res = run_episode(cfg)
     statuses = [b.status for b in res.blocks]
     assert "diverged" in statuses and "ok" in statuses  # the case the two copies disagreed on
@@ -99,7 +103,7 @@ def test_loop_and_env_give_identical_transitions_diverged_blocks_included():
 
 
 def test_env_reset_without_seed_advances_the_episode():
-    env = RehabParallelEnv(EpisodeConfig(blocks=1, block_duration=BLOCK_S, seed=4, episode=0))
+    env = RehabParallelEnv(Config(blocks=1, block_duration=BLOCK_S, seed=4, episode=0))
     env.reset(seed=9)
     assert (env.stepper.seed, env.stepper.episode) == (9, 0)
     env.reset()
@@ -108,7 +112,7 @@ def test_env_reset_without_seed_advances_the_episode():
 
 # -- the stepper's rules -------------------------------------------------------------------
 def test_too_many_failures_end_the_episode_and_step_refuses():
-    cfg = EpisodeConfig(
+    cfg = Config(
         blocks=5,
         block_duration=BLOCK_S,
         patient=_unstable(),
@@ -127,7 +131,7 @@ def test_too_many_failures_end_the_episode_and_step_refuses():
 
 
 def test_bad_actions_and_backend_rejected(spec):
-    cfg = EpisodeConfig(blocks=2, block_duration=BLOCK_S)
+    cfg = Config(blocks=2, block_duration=BLOCK_S)
     stepper = EpisodeStepper(cfg, spec, backend="model")
     with pytest.raises(ValueError, match=r"a1 = 4 is outside range\(4\)"):
         stepper.step(0, 4)
@@ -140,13 +144,13 @@ def test_bad_actions_and_backend_rejected(spec):
 
 
 def test_zero_blocks_is_done_at_once(spec):
-    stepper = EpisodeStepper(EpisodeConfig(blocks=0), spec, backend="model")
+    stepper = EpisodeStepper(Config(blocks=0), spec, backend="model")
     assert stepper.done and drive(stepper) == []
     assert stepper.end_event().message.startswith("episode 0 completed: 0 transitions")
 
 
 def test_per_block_policy_and_patient_between_blocks():
-    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
+    cfg = Config(blocks=3, seed=5, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
     plain = drive(EpisodeStepper(cfg))
     picks = iter([(0, 1), (1, 2), (0, 3)])
     stepper = EpisodeStepper(cfg)
@@ -163,7 +167,7 @@ def test_per_block_policy_and_patient_between_blocks():
 # -- the model simulator -------------------------------------------------------------------
 def test_model_simulator_shares_seeding_and_start_state(spec):
     for patient in ("mild", "severe"):
-        cfg = EpisodeConfig(blocks=3, seed=3, episode=1, block_duration=BLOCK_S, patient=patient)
+        cfg = Config(blocks=3, seed=3, episode=1, block_duration=BLOCK_S, patient=patient)
         physics = run_episode(cfg, spec=spec).transitions
         model = model_episode(EpisodeTask(cfg, spec, simulator="model"))
         assert list(model.columns) == list(physics.columns)
@@ -182,7 +186,7 @@ def test_model_start_state_clipped_to_small_spec():
     from high_layer.examples import paper_example
 
     small = paper_example()  # 2 x 2 x 2 states
-    cfg = EpisodeConfig(blocks=2, schedule=RandomSchedule())
+    cfg = Config(blocks=2, schedule=RandomSchedule())
     table = model_episode(EpisodeTask(cfg, small, simulator="model"))
     assert tuple(table.iloc[0][["s0", "ss", "s1"]]) == (0, 1, 0)
     pd.testing.assert_frame_equal(table, model_episode(EpisodeTask(cfg, small, simulator="model")))
@@ -205,7 +209,7 @@ def test_model_backend_samples_the_factors(spec):
 def test_session_hooks_start_state_carry_and_rest(spec):
     from low_layer import rest, run_block
 
-    cfg = EpisodeConfig(blocks=2, seed=5, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
+    cfg = Config(blocks=2, seed=5, block_duration=BLOCK_S, schedule=FixedSchedule("transparent", "active"))
     arm = drive(EpisodeStepper(cfg))[-1].result.final_state  # what an earlier session left
     stepper = EpisodeStepper(cfg)
     assert stepper.reset(seed=6, episode=1, carry=arm, nihss_motor_arm=4) == (0, 4, 0)
