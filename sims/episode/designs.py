@@ -1,15 +1,12 @@
 """The named abstractions an episode can rate blocks in, each with its shipped spec, policy and session design.
 
-==========  =============================================  =========================  ===================  ==========
-name        abstraction                                    spec / policy              blocks               rests
-==========  =============================================  =========================  ===================  ==========
-clinical    :class:`sims.clinical.ClinicalAbstraction`      ``clinical_camdp.json`` /  10 s, impairment     60 s
-            (participation; impairment x fatigue;          ``clinical_policy.json``   from the session's   supported
-            assistance); ``A0 = (active, rest)``                                      unassisted probe     rest
-nihss       :class:`sims.abstraction.Abstraction` (fatigue;  ``rehab_camdp.json`` /     20 s, the preset's   none
-            NIHSS-like performance; assistance);           ``default_policy.json``    NIHSS score
-            ``A0 = (active, passive)``
-==========  =============================================  =========================  ===================  ==========
+- ``clinical``: :class:`sims.clinical.ClinicalAbstraction` (participation; impairment x fatigue;
+  assistance; ``A0 = (active, rest)``), spec ``clinical_camdp.json``, policy
+  ``clinical_policy.json``; 10 s blocks, a 60 s supported rest between blocks, the impairment rated
+  by the session's unassisted probe;
+- ``nihss``: :class:`sims.abstraction.Abstraction` (fatigue; NIHSS-like performance; assistance;
+  ``A0 = (active, passive)``), spec ``rehab_camdp.json``, policy ``default_policy.json``; 20 s
+  blocks, no rest between them, the start state from the preset's NIHSS score.
 
 ``clinical`` is the default (:data:`DEFAULT_DESIGN`, issue 14): its spec was estimated from sessions of
 exactly that design (:mod:`sims.clinical.build`: 10 s blocks, 60 s supported rest between blocks,
@@ -19,7 +16,8 @@ campaign's ``abstraction="nihss"``, ``camdp episode --abstraction nihss``).
 
 An :class:`~sims.episode.config.EpisodeConfig` names its abstraction (a name here or an instance);
 left unset, the spec decides: the design whose abstraction has the spec's state shape
-(:func:`design_for_shape`), else the default.
+(:func:`design_for_shape`; no spec: the default's spec), else (a model simulator's small spec) the
+NIHSS-like one, whose start state is clipped to the spec (:func:`sims.episode.setup.resolve_setting`).
 """
 
 from __future__ import annotations

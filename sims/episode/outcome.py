@@ -16,7 +16,7 @@ from sims.episode.backends import BlockRun
 from sims.episode.config import BlockSummary, EpisodeEvent
 from sims.episode.rows import state_text, transition_row
 
-__all__ = ["Ended", "StepOutcome", "rate_slot"]
+__all__ = ["Ended", "StepOutcome", "end_event", "rate_slot"]
 
 Ended = Literal["completed", "too_many_failures"]
 
@@ -154,3 +154,15 @@ def rate_slot(
         b, strategy, controller, run.status, state, nxt, actions, rewards, feats, run.metrics, t_start, t_end
     )
     return row, summary, reward, tuple(events)
+
+
+def end_event(t: float, block: int, episode: int, ended: Ended | None, transitions: int, failures: int) -> EpisodeEvent:
+    """The ``episode_end`` event: ``INFO`` if completed (or still going on), ``ERROR`` after too many failures."""
+    why = ended or "completed"
+    return EpisodeEvent(
+        t,
+        block,
+        "episode_end",
+        "INFO" if why == "completed" else "ERROR",
+        f"episode {episode} {why}: {transitions} transitions, {failures} diverged blocks",
+    )

@@ -23,11 +23,14 @@ from sims.episode.designs import DEFAULT_DESIGN, DESIGNS, EpisodeDesign, design_
 
 __all__ = [
     "Setting",
+    "check_labels",
+    "checked_state",
     "default_policy_path",
     "default_spec_path",
     "episode_metadata",
     "patient_info",
     "prepare",
+    "rates_from_probe",
     "resolve_setting",
     "resolve_spec",
     "start_state",
@@ -225,3 +228,16 @@ def episode_metadata(
         "labels": {**abstraction.state_labels(), "A0": labels.A0, "A1": labels.A1},
         "versions": _versions(),
     }
+
+
+def rates_from_probe(abstraction: Any) -> bool:
+    """Whether ``abstraction`` rates the impairment from the session's probe (it has ``with_probe``)."""
+    return callable(getattr(abstraction, "with_probe", None))
+
+
+def checked_state(state: Any) -> tuple[int, int, int]:
+    """A driver's abstract start state as ``(s0, ss, s1)`` ints; ``EpisodeError`` if it is not three numbers."""
+    s = tuple(int(x) for x in state)
+    if len(s) != 3:
+        raise EpisodeError(f"reset: state must be (s0, ss, s1), got {state!r}")
+    return s[0], s[1], s[2]

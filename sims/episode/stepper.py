@@ -40,28 +40,14 @@ A step
    step, with that step's patient, or earlier by :meth:`EpisodeStepper.rest_before_next` (a driver
    that decides on the rested patient).
 
-Drivers with their own per-block policy, patient and seeds
-----------------------------------------------------------
-- ``step(a0, a1, patient=params)`` runs this slot and the following ones with ``params`` while the
-  carried physical state (fatigue, slacking, the controllers' adaptation, the arm's pose) goes on;
-- ``step_jobs(a0, a1)`` is the same step as a generator that yields the slot's
-  :class:`low_layer.BlockJob` and is sent its result (lockstep groups run many with
-  :func:`low_layer.run_blocks`);
-- ``reset(seed, episode, carry=state, patient=params, probe=score, seeds=source, state=s)`` starts a
-  session from the physical state the previous one left, with the driver's seed source
-  (:class:`~sims.episode.seeds.SeedSource`), its probe and, if given, its abstract start state;
-- ``set_carry(state)`` replaces the carried physical state between blocks; the next block starts
-  from it.
-
-A stepper may name its actions by labels instead of a spec (``labels=``, physics backend only):
-the trial's policies and the exploration designs choose among low-layer names, not a CaMDP's;
-such a stepper combines rewards by the product rule and has no schedule.
-
-:func:`sims.episode.loop.drive` is the loop with callbacks::
-
-    stepper = EpisodeStepper(config)
-    stepper.reset(seed=cohort_seed, episode=session, carry=arm_state, probe=probe)
-    outcomes = drive(stepper, choose=lambda st: policy(st.state), patient=lambda st: recovered(st.block))
+Drivers with their own policy, patient and seeds (a trial's course, an exploration session) use
+``step(a0, a1, patient=params)`` (this slot and the following ones with ``params``, the carried
+physical state going on), ``step_jobs`` (the step as a generator of :class:`low_layer.BlockJob`, for
+:func:`low_layer.run_blocks`), ``reset(carry=, patient=, probe=, seeds=, state=)`` (a session that
+starts where the previous one left the patient, with the driver's
+:class:`~sims.episode.seeds.SeedSource`) and ``set_carry``. A stepper on ``labels=`` instead of a
+spec (physics only) names its actions by the low layer's names; it combines rewards by the product
+rule and has no schedule. :func:`sims.episode.loop.drive` is the loop with callbacks.
 """
 
 from __future__ import annotations
@@ -78,25 +64,22 @@ from high_layer.model import CaMDP, Labels, RewardRule
 from sims.episode.actions import action_index, rest_index
 from sims.episode.backends import BlockBackend, ModelBackend, PhysicsBackend, run_jobs
 from sims.episode.config import EpisodeConfig, EpisodeError, EpisodeEvent
-from sims.episode.outcome import Ended, StepOutcome, rate_slot
+from sims.episode.outcome import Ended, StepOutcome, end_event, rate_slot
 from sims.episode.rows import state_text
 from sims.episode.seeds import EpisodeSeeds, SeedSource
 from sims.episode.setup import (
     check_labels,
+    checked_state,
     episode_metadata,
     patient_info,
     prepare,
+    rates_from_probe,
     resolve_setting,
     resolve_spec,
     start_state,
 )
 
-__all__ = ["EpisodeStepper", "rates_from_probe"]
-
-
-def rates_from_probe(abstraction: Any) -> bool:
-    """Whether ``abstraction`` rates the impairment from the session's probe (it has ``with_probe``)."""
-    return callable(getattr(abstraction, "with_probe", None))
+__all__ = ["EpisodeStepper"]
 
 
 class EpisodeStepper:
@@ -268,7 +251,7 @@ class EpisodeStepper:
         if nihss_motor_arm is None:
             nihss = patient_info(patient)[1] if patient is not None else self.patient_info[1]
             nihss_motor_arm = int(probe.nihss_motor_arm) if probe is not None else nihss
-        self.state = start_state(self.rater, nihss_motor_arm, self.shape) if state is None else _state(state)
+        self.state = start_state(self.rater, nihss_motor_arm, self.shape) if state is None else checked_state(state)
         self.block = 0
         self.failures = 0
         self.transitions = 0
@@ -321,15 +304,8 @@ class EpisodeStepper:
         return episode_metadata(cfg, self.labels, self.patient_info, self.setting, probe)
 
     def end_event(self) -> EpisodeEvent:
-        """The ``episode_end`` event (``INFO`` if completed, ``ERROR`` after too many failures)."""
-        ended = self.ended or "completed"
-        return EpisodeEvent(
-            self.t,
-            self.block,
-            "episode_end",
-            "INFO" if ended == "completed" else "ERROR",
-            f"episode {self.episode} {ended}: {self.transitions} transitions, {self.failures} diverged blocks",
-        )
+        """The ``episode_end`` event (:func:`~sims.episode.outcome.end_event`)."""
+        return end_event(self.t, self.block, self.episode, self.ended, self.transitions, self.failures)
 
     # -- one block ------------------------------------------------------------------------
     def _check_actions(self, a0: int, a1: int) -> tuple[int, int]:
@@ -436,10 +412,3 @@ class EpisodeStepper:
 
     def _text(self, state: tuple[int, int, int]) -> str:
         return state_text(self.labels, state)
-
-
-def _state(state: Any) -> tuple[int, int, int]:
-    s = tuple(int(x) for x in state)
-    if len(s) != 3:
-        raise EpisodeError(f"reset: state must be (s0, ss, s1), got {state!r}")
-    return s[0], s[1], s[2]
