@@ -2,7 +2,9 @@
 
 Goal: recording adds at most 20 % to an episode's wall time.
 
-Run: ``python benchmarks/bench_recording.py [--blocks 10] [--block-duration 10] [--repeats 5]``
+Run: ``python benchmarks/bench_recording.py [--blocks 10] [--block-duration 10] [--repeats 5]``;
+``--recorder-only`` times only the recorder's calls on stored blocks (``--repeats`` recorders of 3
+blocks each), a quick figure to compare two versions of the recording code on one machine.
 """
 
 from __future__ import annotations
@@ -26,7 +28,13 @@ def main() -> None:
     parser.add_argument("--blocks", type=int, default=10)
     parser.add_argument("--block-duration", type=float, default=10.0)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--recorder-only", action="store_true", help="time only the recorder's calls")
     args = parser.parse_args()
+    if args.recorder_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            per_block = statistics.median(_recorder_calls(Path(tmp), args.block_duration, args.repeats))
+        print(f"recorder calls alone: median {1e3 * per_block:.1f} ms per block ({args.repeats} recorders of 3 blocks)")
+        return
     config = EpisodeConfig(
         blocks=args.blocks,
         block_duration=args.block_duration,
@@ -49,20 +57,7 @@ def main() -> None:
             recorded.append(time.perf_counter() - t)
             sizes.append(path.stat().st_size)
         # the recorder's own work, isolated: write the same blocks again without simulating them
-        scene = load_model()
-        results = [run_block("assist_as_needed", "active", duration=args.block_duration, seed=b) for b in range(3)]
-        row = dict.fromkeys(("episode", "s0", "ss", "s1", "a0", "a1", "s0_next", "ss_next", "s1_next"), 0)
-        write: list[float] = []
-        for i in range(args.repeats):
-            t = time.perf_counter()
-            with EpisodeRecorder(Path(tmp) / f"w{i}.rrd", recording_id="w", metadata={}) as rec:
-                rec.log_geometry(scene, results[0].trace.body_names)
-                for b, res in enumerate(results):
-                    rec.log_trace(res.trace, b * args.block_duration)
-                    rec.log_block(
-                        {**row, "block": b, "r0": 0.5, "rs": 0.5, "r1": 0.5}, t_end=(b + 1) * args.block_duration
-                    )
-            write.append((time.perf_counter() - t) / len(results))
+        write = _recorder_calls(Path(tmp), args.block_duration, args.repeats)
         # reading back: a whole file, and the same file cut in the middle (framing scan + prefix copy)
         whole = Path(tmp) / "bench0.rrd"
         cut = Path(tmp) / "cut.rrd"
@@ -92,6 +87,23 @@ def main() -> None:
 
     rw, rc = statistics.median(read_whole), statistics.median(read_cut)
     print(f"load_transitions: whole file median {1e3 * rw:.0f} ms, cut in half {1e3 * rc:.0f} ms (ratio {rc / rw:.2f})")
+
+
+def _recorder_calls(tmp: Path, block_duration: float, repeats: int) -> list[float]:
+    """Seconds per block of ``repeats`` recorders (creation, geometry, 3 stored blocks, close)."""
+    scene = load_model()
+    results = [run_block("assist_as_needed", "active", duration=block_duration, seed=b) for b in range(3)]
+    row = dict.fromkeys(("episode", "s0", "ss", "s1", "a0", "a1", "s0_next", "ss_next", "s1_next"), 0)
+    write: list[float] = []
+    for i in range(repeats):
+        t = time.perf_counter()
+        with EpisodeRecorder(tmp / f"w{i}.rrd", recording_id="w", metadata={}) as rec:
+            rec.log_geometry(scene, results[0].trace.body_names)
+            for b, res in enumerate(results):
+                rec.log_trace(res.trace, b * block_duration)
+                rec.log_block({**row, "block": b, "r0": 0.5, "rs": 0.5, "r1": 0.5}, t_end=(b + 1) * block_duration)
+        write.append((time.perf_counter() - t) / len(results))
+    return write
 
 
 if __name__ == "__main__":
