@@ -25,7 +25,7 @@ BLOCK_S = 4.0
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "episode.rrd"
-    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=RandomSchedule())
+    cfg = EpisodeConfig(blocks=3, seed=5, block_duration=BLOCK_S, schedule=RandomSchedule(), abstraction="nihss")
     result = run_episode(cfg, recording=path)
     return path, result
 
@@ -454,11 +454,11 @@ def test_disk_full_and_read_only_end_in_one_line(tmp_path):
 
 def test_the_stored_spec_reads_back_even_from_a_cut_recording(recorded, tmp_path):
     from high_layer.spec import camdp_from_dict, load_camdp
-    from sims.episode.loop import default_spec_path
+    from sims.episode.designs import DESIGNS
     from sims.recording.reader import recording_spec
 
     path, _ = recorded
-    shipped = load_camdp(default_spec_path())
+    shipped = load_camdp(DESIGNS["nihss"].spec_path)
     assert camdp_from_dict(recording_spec(path)).sizes == shipped.sizes
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 3])
