@@ -35,12 +35,13 @@ def trial(tmp_path_factory):
 
 
 def _probes(res):
-    return {
-        (policy_key(name), k): [x for s in c["sessions"] for x in (s["probe_start"]["fm_proxy"], s["probe_end"]["fm_proxy"])]
-        + [c["post"]["fm_proxy"]]
-        for name in res.config.policies
-        for k, c in enumerate(res.courses[name])
-    }
+    """Every course's FM proxy at each probe (session starts and ends, post-course), from the results."""
+    out = {}
+    for name in res.config.policies:
+        for k, c in enumerate(res.courses[name]):
+            fm = [x for s in c["sessions"] for x in (s["probe_start"]["fm_proxy"], s["probe_end"]["fm_proxy"])]
+            out[(policy_key(name), k)] = [*fm, c["post"]["fm_proxy"]]
+    return out
 
 
 def test_the_written_recording_is_whole_and_reads_back(trial):
@@ -65,9 +66,9 @@ def test_a_recording_is_replaced_only_when_asked(trial, tmp_path):
 
 def test_a_second_writer_is_refused_naming_the_holder(trial, tmp_path):
     path = tmp_path / "trial.rrd"
-    with RrdWriter(path, application_id="other", recording_id="other"):
-        with pytest.raises(RecordingError, match=rf"another process \(pid {os.getpid()}\) is writing this recording"):
-            write_trial_recording(path, trial.config, trial.courses, trial.report)
+    refused = rf"another process \(pid {os.getpid()}\) is writing this recording"
+    with RrdWriter(path, application_id="other", recording_id="other"), pytest.raises(RecordingError, match=refused):
+        write_trial_recording(path, trial.config, trial.courses, trial.report)
 
 
 def test_cut_or_unclosed_recordings_are_refused_by_the_reader(trial, tmp_path):
