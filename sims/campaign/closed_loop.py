@@ -199,7 +199,8 @@ def run_closed_loop(
     tmp = folder / "learned_policy.json.new"
     _write_policy(tmp, model, learned)
     digest = sha256_file(tmp)
-    before = store.manifest.get("trial", {}).get("policy_sha256")
+    started = (folder / "manifest.json").exists()  # a trial was started here (and not deleted since)
+    before = store.manifest.get("trial", {}).get("policy_sha256") if started else None
     if before is not None and before != digest:
         tmp.unlink()
         raise CampaignError(
@@ -213,8 +214,8 @@ def run_closed_loop(
         given = {LEARNED: learned_trial_policy(config, policy_file, load_camdp(spec_file))}
         result = run_trial(tconfig, folder, executor, resume=True, progress=progress, record=config.record,
                            on_event=note, batch=batch, policies=given)  # fmt: skip
-    except TrialError as exc:
-        raise CampaignError(f"trial: {exc}") from None
+    except TrialError as exc:  # the trial's options are the campaign's --trial-* options
+        raise CampaignError(f"trial: {exc}".replace("--batch", "--trial-batch")) from None
     summary = _summary(config, tconfig, result.report)
     store.set_meta(trial={"config": tconfig.as_dict(), "policy_sha256": digest, "finished": not result.failed,
                           "trial_json_sha256": sha256_file(folder / "trial.json")})  # fmt: skip

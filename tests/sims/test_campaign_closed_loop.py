@@ -167,6 +167,10 @@ def test_resume_recomputes_a_changed_course_and_refuses_another_learned_policy(c
     (out / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(CampaignError, match="learns another policy than the one its trial started with"):
         _run(tiny(), out, resume=True)
+    shutil.rmtree(out / "trial")  # as the message says: the trial runs again, the rest resumes
+    res = _run(tiny(), out, resume=True)
+    assert sum(o.status == "ok" for o in res.outcomes) == 12 and not res.failed
+    assert _trial_endpoints(json.loads((out / "campaign.json").read_text())) == _trial_endpoints(before)
     with pytest.raises(CampaignError, match="differs in trial_patients"):
         _run(tiny(trial_patients=3), out, resume=True)
 
@@ -251,6 +255,9 @@ def test_cli_closed_loop_and_its_errors(tmp_path, capsys):
     assert json.loads((out / "trial" / "manifest.json").read_text())["batch"] == 4
     assert main([*argv, "--resume"]) == 0
     capsys.readouterr()
+    assert main([*argv, "--resume", "--trial-batch", "2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "resume with --trial-batch 4" in err, err
     for bad, needle in (
         (["--evaluate", "trail"], "--evaluate: invalid choice: 'trail'"),
         (["--trial-patients", "1"], "trial_patients: expected an integer >= 2"),
