@@ -95,11 +95,11 @@ def main() -> None:
     parser.add_argument("--simulator", choices=("mujoco", "model"), default="mujoco")
     parser.add_argument("--spec", default=None)
     args = parser.parse_args()
-    from sims.episode.loop import default_spec_path
+    from sims.episode.designs import design_named
 
-    spec = load_camdp(args.spec or default_spec_path())
     cfg = CampaignConfig(episodes=args.episodes, blocks=args.blocks, block_duration=args.block_duration,
                          simulator=args.simulator)  # fmt: skip
+    spec = load_camdp(args.spec or design_named(cfg.abstraction).spec_path)  # the campaign's own default
     print(
         f"{args.episodes} episodes x {args.blocks} blocks x {args.block_duration:g} s, simulator {args.simulator}, "
         f"median of {args.repeats}"

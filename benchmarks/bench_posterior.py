@@ -1,11 +1,12 @@
 """Posterior policy analysis on the default spec: time for 1000 Dirichlet draws (goal: under 10 s).
 
-The shipped spec ``sims/data/rehab_camdp.json`` is a posterior mean without its counts, so the
-estimate analysed here is rebuilt the way ``sims/make_default_spec.py`` builds the spec: ``--rows``
-(216, the shipped spec's data size) transitions in episodes of 12 blocks, sampled from the shipped
-spec with a fixed seed (or read from ``--table``, e.g. ``make_default_spec --table-out``), estimated
-by :func:`high_layer.estimation.estimator.estimate_camdp` with the clinical prior. The policy is the
-shipped ``sims/data/default_policy.json``. Prints the median time of ``--repeats`` runs of
+The default spec (``sims/data/clinical_camdp.json``, :data:`sims.episode.designs.DEFAULT_DESIGN`) is a
+posterior mean without its counts, so the estimate analysed here is rebuilt the way
+``python -m sims.clinical.build`` builds it: ``--rows`` (1296, the shipped spec's data size)
+transitions in episodes of 12 blocks, sampled from the shipped spec with a fixed seed (or read from
+``--table``), estimated by :func:`sims.clinical.analysis.estimate_clinical` (the one estimator,
+:func:`high_layer.estimation.estimator.estimate_camdp`, with the clinical prior). The policy is the
+shipped ``sims/data/clinical_policy.json``. Prints the median time of ``--repeats`` runs of
 :func:`high_layer.estimation.posterior.posterior_policy_analysis` (sampling, the policy's value,
 the centralized optimum and both agents' best responses in every draw), then what it found.
 
@@ -24,13 +25,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from high_layer.estimation.estimator import estimate_camdp
 from high_layer.estimation.posterior import posterior_policy_analysis
 from high_layer.estimation.study import sample_transitions
 from high_layer.policy_io import load_policy
 from high_layer.spec import load_camdp
-from sims.episode.setup import default_policy_path, default_spec_path
-from sims.make_default_spec import clinical_prior_factors
+from sims.clinical.analysis import estimate_clinical
+from sims.episode.designs import DEFAULT_DESIGN, design_named
 
 
 def main() -> None:
@@ -38,21 +38,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--rows", type=int, default=216, help="transitions sampled from the shipped spec")
+    parser.add_argument("--rows", type=int, default=1296, help="transitions sampled from the shipped spec")
     parser.add_argument("--table", type=Path, default=None, help="a transitions table to estimate from instead")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    spec = load_camdp(default_spec_path())
+    design = design_named(DEFAULT_DESIGN)
+    spec = load_camdp(design.spec_path)
     if args.table is None:
         table = sample_transitions(spec, args.rows, blocks=12, seed=args.seed)
-        origin = f"{args.rows} transitions sampled from {default_spec_path().name} (seed {args.seed})"
+        origin = f"{args.rows} transitions sampled from {design.spec_file} (seed {args.seed})"
     else:
         table = pd.read_parquet(args.table) if args.table.suffix == ".parquet" else pd.read_csv(args.table)
         origin = f"{len(table)} transitions from {args.table}"
-    est = estimate_camdp(
-        table, spec=spec, alpha=0.0, prior=clinical_prior_factors(spec.labels, 2.0), source=str(origin)
-    )
-    pi0, pi1 = load_policy(default_policy_path(), est.model)
+    est = estimate_clinical(table)
+    pi0, pi1 = load_policy(design.policy_path, est.model)
     times = []
     res = None
     for r in range(args.repeats):

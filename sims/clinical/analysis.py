@@ -25,6 +25,7 @@ import pandas as pd
 from high_layer.estimation.estimator import FactoredEstimate, estimate_camdp
 from high_layer.estimation.independence import IndependenceTest, factor_tests
 from high_layer.model import Labels
+from high_layer.transitions.schema import TRANSITION_COLUMNS
 from sims.clinical.abstraction import ClinicalAbstraction
 from sims.clinical.centralized import (
     CentralizedModel,
@@ -59,7 +60,6 @@ GAMMA: Final = 0.95
 #: class the data never show (alpha = 0.1 puts 0.6 / (n + 0.9) of a visited row there). An
 #: unvisited row is uniform whatever alpha; the coverage report flags decisions resting on one.
 PRIOR_ALPHA: Final = 0.1
-_COLUMNS: Final = ("episode", "block", "s0", "ss", "s1", "a0", "a1", "s0_next", "ss_next", "s1_next", "r0", "rs", "r1")
 
 
 def clinical_labels() -> Labels:
@@ -73,7 +73,7 @@ def estimate_clinical(table: pd.DataFrame, *, alpha: float = PRIOR_ALPHA, gamma:
     labels = clinical_labels()
     sizes = (len(labels.S0), len(labels.Ss), len(labels.S1), len(labels.A0), len(labels.A1))
     return estimate_camdp(
-        table[list(_COLUMNS)],
+        table[list(TRANSITION_COLUMNS)],
         sizes=sizes,
         alpha=alpha,
         gamma=gamma,
