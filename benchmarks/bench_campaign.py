@@ -29,10 +29,16 @@ from sims.campaign.tasks import Task, run_tasks
 
 
 def _warm(_: int) -> int:
-    import low_layer  # noqa: F401  (imports MuJoCo and the model in the worker)
+    """Make a worker warm: imports, the compiled block loop loaded from its cache, one tiny block.
+
+    The short sleep keeps this worker busy so that the pool hands the next warm-up to another one.
+    """
+    import low_layer
     import sims.episode.loop  # noqa: F401
 
-    return 0
+    low_layer.run_block("transparent", "active", "moderate", duration=0.1, seed=0)
+    time.sleep(0.5)
+    return os.getpid()
 
 
 def _spin(n: int) -> float:
@@ -73,7 +79,9 @@ def _measure(workers: int, cfg: CampaignConfig, spec: object, offset: int) -> tu
     """Episodes per second, and worker CPU seconds per wall second (cores the episodes actually got)."""
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex, tempfile.TemporaryDirectory() as d:
-        wait([ex.submit(_warm, k) for k in range(workers)])
+        warmed = {f.result() for f in [ex.submit(_warm, k) for k in range(workers)]}
+        if len(warmed) != workers:
+            raise RuntimeError(f"only {len(warmed)} of {workers} workers were warmed up")
         tasks = _tasks(cfg, spec, offset)
         store = ResultStore(d)
         t0 = time.perf_counter()
