@@ -356,8 +356,17 @@ def test_cli_resumes_after_a_kill(tmp_path, capsys):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
         log.close()
-    before = {p: p.stat().st_mtime_ns for p in results.glob("*/*.json")}
-    assert 2 <= len(before) < 6, (tmp_path / "killed.log").read_text(errors="replace")[-2000:]
+    written = list(results.glob("*/*.json"))
+    assert 2 <= len(written) < 6, (tmp_path / "killed.log").read_text(errors="replace")[-2000:]
+    # A result is finished once the manifest lists it (its digest is written right after the file): a
+    # kill between the two leaves a result the resume must redo, so only the listed ones must stay.
+    listed = json.loads((out / "manifest.json").read_text()).get("tasks", {})
+    before = {
+        p: p.stat().st_mtime_ns
+        for p in written
+        if listed.get(p.relative_to(out / "results").with_suffix("").as_posix(), {}).get("status") == "ok"
+    }
+    assert len(before) >= len(written) - 1  # at most the one being recorded at the kill
     assert not (out / "trial.json").exists()
     assert main(args) == 2 and "--resume" in capsys.readouterr().err
     assert main([*args, "--resume"]) == 0
