@@ -35,8 +35,8 @@ import mujoco
 
 from low_layer import PATIENTS, BlockJob, run_block, run_blocks
 from low_layer.arm import ArmExo
-from low_layer.block import block_physics
 from low_layer.exercise import DEFAULT_EXERCISE
+from low_layer.physics import block_physics
 
 CONTROLLERS = ("assist_as_needed", "passive_tracking", "resistive", "transparent")
 PRESETS = ("mild", "moderate", "severe")

@@ -38,10 +38,10 @@ import numpy as np
 
 from low_layer import CONTROLLERS, run_block
 from low_layer.arm import ArmExo, divergence
-from low_layer.block import block_physics
 from low_layer.controllers import Observation, Supervisor, Transparent, make_controller
 from low_layer.exercise import DEFAULT_EXERCISE
 from low_layer.patient import Patient
+from low_layer.physics import block_physics
 from low_layer.rates import CONTROL_DT, PATIENT_DT
 
 

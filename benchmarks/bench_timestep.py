@@ -1,7 +1,7 @@
 """Timestep and integrator study of the arm-exo model: accuracy of whole blocks against a fine reference, and speed.
 
 For every physics timestep (0.25, 0.5, 1, 2, 4 ms) and integrator (Euler, implicitfast, RK4), the
-model is rebuilt with ``mujoco.MjSpec`` (``low_layer.block.block_physics(timestep=, integrator=)``,
+model is rebuilt with ``mujoco.MjSpec`` (``low_layer.physics.block_physics(timestep=, integrator=)``,
 which calls ``low_layer.model.build_model``) and 20 s blocks of every controller with every patient
 preset and the strategies ``active`` and ``passive`` are run with the same seed. The controller
 (200 Hz) and the patient (100 Hz, so the same motor-noise samples at the same times) keep their
@@ -42,8 +42,8 @@ import numpy as np
 
 from low_layer import CONTROLLERS, PATIENTS, BlockResult, run_block
 from low_layer.arm import ArmExo
-from low_layer.block import BlockPhysics, block_physics
 from low_layer.exercise import DEFAULT_EXERCISE
+from low_layer.physics import BlockPhysics, block_physics
 from sims.abstraction import Abstraction
 
 TIMESTEPS = (0.00025, 0.0005, 0.001, 0.002, 0.004)

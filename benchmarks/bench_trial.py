@@ -40,12 +40,12 @@ import mujoco
 
 from low_layer import run_block
 from low_layer.arm import ArmExo
-from low_layer.block import block_physics
 from low_layer.exercise import DEFAULT_EXERCISE
 from low_layer.patient import PATIENTS
 from low_layer.patient.recovery.dose import practice_from_block
 from low_layer.patient.recovery.dynamics import apply_recovery, initial_recovery_state, recovery_step
 from low_layer.patient.recovery.params import RecoveryParams
+from low_layer.physics import block_physics
 from sims.trial import TrialConfig, run_trial
 
 T = TypeVar("T")

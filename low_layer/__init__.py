@@ -13,6 +13,7 @@ Modules, one idea each:
 - :mod:`~low_layer.patient`, :mod:`~low_layer.controllers`: the simulated patient, the assistance
   controllers and their safety supervisor;
 - :mod:`~low_layer.rates`: the block's rates (physics, controller, patient, trace, poses);
+  :mod:`~low_layer.physics`: the compiled model and plant a block runs on;
 - :mod:`~low_layer.block`: :func:`run_block` and :func:`rest`; :mod:`~low_layer.batch`: :func:`run_blocks`;
 - :mod:`~low_layer.stepping`: setting blocks up and running them (one driver for one block or many),
   :mod:`~low_layer.loop`: the compiled block loop (``numba``; ``mj_step`` through MuJoCo's C symbol);

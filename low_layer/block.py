@@ -22,60 +22,19 @@ defined in :mod:`low_layer.results`, its metrics in :mod:`low_layer.metrics`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import lru_cache
 
-import mujoco
 import numpy as np
 
-from .arm import ArmExo
-from .controllers import ControllerParams, Plant, SafetyLimits, resolve_controller
+from .controllers import ControllerParams, SafetyLimits, resolve_controller
 from .exercise import DEFAULT_EXERCISE, Exercise
-from .model import build_model
 from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
-from .rates import CONTROL_DT, MAX_DURATION, PATIENT_DT
+from .physics import BlockPhysics, block_physics
+from .rates import MAX_DURATION, PATIENT_DT
 from .results import BlockError, BlockResult, LowLevelState
 from .stepping import setup_block, simulate
 
-__all__ = ["BlockPhysics", "block_physics", "check_block_args", "rest", "run_block"]
-
-
-@dataclass(frozen=True)
-class BlockPhysics:
-    """A compiled model for a body and the plant its controllers know (shared, never mutated).
-
-    Attributes
-    ----------
-    model : mujoco.MjModel
-    plant : Plant
-    """
-
-    model: mujoco.MjModel
-    plant: Plant
-
-
-@lru_cache(maxsize=32)
-def block_physics(
-    height: float, mass: float, timestep: float | None = None, integrator: str | None = None
-) -> BlockPhysics:
-    """Compiled model and identified plant for a body and physics options (cached).
-
-    Parameters
-    ----------
-    height, mass : float
-        Body height (m) and mass (kg).
-    timestep, integrator : optional
-        Physics options of :func:`~low_layer.model.build_model` (default: the MJCF's).
-
-    Raises
-    ------
-    ModelParameterError
-        On a bad body or physics option.
-    """
-    model = build_model(height=height, mass=mass, timestep=timestep, integrator=integrator)
-    plant = Plant.from_arm(ArmExo(model), height=height, mass=mass, dt=CONTROL_DT)
-    return BlockPhysics(model, plant)
+__all__ = ["check_block_args", "rest", "run_block"]
 
 
 def check_block_args(

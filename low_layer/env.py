@@ -15,10 +15,10 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from .arm import MAX_SPEED, ArmExo
-from .block import block_physics
 from .exercise import DEFAULT_EXERCISE, Exercise
 from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
+from .physics import block_physics
 from .rates import CONTROL_DT, PATIENT_DT, physics_steps
 from .results import BlockError
 

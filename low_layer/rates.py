@@ -7,7 +7,7 @@ Rates (why they are faithful)
   ``mjd_transitionFD``), so ``|s| dt`` = 0.08. The timestep study (``benchmarks/bench_timestep.py``,
   table in ``assets/arm_exo/README.md``) keeps 20 s blocks within 0.07 deg RMS and 3 % peak
   interaction torque of a 0.25 ms RK4 reference with every rating unchanged; ``implicitfast`` at
-  1 ms is 0.95 deg off. Other timesteps and integrators: :func:`low_layer.block.block_physics`.
+  1 ms is 0.95 deg off. Other timesteps and integrators: :func:`low_layer.physics.block_physics`.
 - **Controllers: 200 Hz** (:data:`CONTROL_DT` = 5 ms, ``mj_step`` five times in between, torque
   held). The assistance loops are slow by design (impedance 1 Hz, tracking 2.5 Hz, far below the
   100 Hz Nyquist rate) and every gain set is checked for stability *as sampled at 5 ms with a

@@ -40,7 +40,7 @@ from .rates import CONTROL_DT, PATIENT_DT, PATIENT_EVERY, POSE_EVERY, physics_st
 from .results import BlockError, BlockEvent, BlockResult, BlockTrace, LowLevelState, readonly
 
 if TYPE_CHECKING:
-    from .block import BlockPhysics
+    from .physics import BlockPhysics
 
 __all__ = ["BlockSetup", "setup_block", "simulate"]
 

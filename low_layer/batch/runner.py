@@ -24,10 +24,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from ..block import block_physics, check_block_args
+from ..block import check_block_args
 from ..controllers import ControllerParams, SafetyLimits
 from ..exercise import Exercise
 from ..patient import PatientParams, Strategy
+from ..physics import block_physics
 from ..results import BlockError, BlockResult, LowLevelState
 from ..stepping import BlockSetup, setup_block, simulate
 

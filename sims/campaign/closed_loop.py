@@ -44,8 +44,7 @@ from high_layer.model import CaMDP
 from high_layer.spec import load_camdp
 from sims.campaign.config import CampaignConfig, CampaignError
 from sims.campaign.evaluate import EVAL_SEED_OFFSET
-from sims.campaign.store import ResultStore, sha256_file
-from sims.campaign.tasks import TaskOutcome
+from sims.campaign.store import ResultStore, TaskOutcome, sha256_file
 
 __all__ = [
     "BASELINE_LABELS",

@@ -11,7 +11,7 @@ from typing import Any, Final, Literal
 import numpy as np
 import pandas as pd
 
-from sims.campaign.tasks import TaskOutcome
+from sims.campaign.store import TaskOutcome
 from sims.errors import SimsError
 
 __all__ = ["ABSTRACTIONS", "EVALUATIONS", "CampaignConfig", "CampaignError", "CampaignResult"]

@@ -23,8 +23,8 @@ from high_layer.transitions.schema import COLUMN_DTYPES, TRANSITION_COLUMNS
 from sims.campaign.config import CampaignConfig, CampaignError
 from sims.campaign.episode import EpisodeTask, cohort_patient
 from sims.campaign.learn import campaign_abstraction
-from sims.campaign.store import ResultStore
-from sims.campaign.tasks import Task, TaskOutcome, run_tasks
+from sims.campaign.store import ResultStore, TaskOutcome
+from sims.campaign.tasks import Task, run_tasks
 
 __all__ = ["explore", "explore_key", "result_field", "result_table"]
 

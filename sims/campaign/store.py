@@ -16,16 +16,24 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Final, Literal
+from typing import Any, Final, Literal
 
 from high_layer.files import atomic_write_bytes, atomic_write_json
 from high_layer.jsonfile import read_text
 from sims.errors import SimsError
 
-if TYPE_CHECKING:
-    from sims.campaign.tasks import TaskOutcome
+__all__ = ["ResultStore", "StateError", "TaskOutcome", "finished_results", "sha256_file", "sha256_json"]
 
-__all__ = ["ResultStore", "StateError", "finished_results", "sha256_file", "sha256_json"]
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """What happened to one task: ``status`` ``"ok"``, ``"skipped"`` (finished earlier) or ``"failed"``."""
+
+    key: str
+    status: Literal["ok", "skipped", "failed"]
+    attempts: int
+    error: str | None = None
+    seconds: float = 0.0
 
 
 class StateError(SimsError):

@@ -33,9 +33,9 @@ import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
 from dataclasses import dataclass
-from typing import Any, Final, Literal
+from typing import Any, Final
 
-from sims.campaign.store import ResultStore
+from sims.campaign.store import ResultStore, TaskOutcome
 from sims.errors import SimsError
 
 __all__ = [
@@ -67,17 +67,6 @@ class Task:
     key: str
     fn: Callable[[Any], dict[str, Any]]
     payload: Any
-
-
-@dataclass(frozen=True)
-class TaskOutcome:
-    """What happened to one task: ``status`` ``"ok"``, ``"skipped"`` (finished earlier) or ``"failed"``."""
-
-    key: str
-    status: Literal["ok", "skipped", "failed"]
-    attempts: int
-    error: str | None = None
-    seconds: float = 0.0
 
 
 def _describe(exc: BaseException) -> str:

@@ -50,7 +50,8 @@ import numpy as np
 from sims.abstraction import Abstraction
 from sims.episode.actions import REST
 from sims.trial.config import TrialConfig
-from sims.trial.policies import LastBlock, Observation, Practice, ProbeView, Rest, TrialPolicy
+from sims.trial.decisions import Practice, Rest
+from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
 
 __all__ = [
     "CourseSeeds",

@@ -30,41 +30,23 @@ from typing import Any, Final, Protocol
 import numpy as np
 
 from high_layer.model import CaMDP
+from sims.episode.actions import is_rest
 from sims.schedules import FixedSchedule, PolicySchedule, RandomSchedule
 from sims.trial.config import TrialError
+from sims.trial.decisions import REST, Practice, Rest
 
 __all__ = [
     "CONTROLLER_LADDER",
-    "REST",
     "ClinicianHeuristic",
     "LastBlock",
     "NoTherapy",
     "Observation",
-    "Practice",
     "ProbeView",
-    "Rest",
     "SchedulePolicy",
     "TrialPolicy",
     "parse_policy",
     "policy_key",
 ]
-
-
-@dataclass(frozen=True)
-class Practice:
-    """Run a block with this controller and patient strategy (``low_layer`` names)."""
-
-    controller: str
-    strategy: str
-
-
-@dataclass(frozen=True)
-class Rest:
-    """A supported rest (arm held by the exo, patient relaxed) in place of a block."""
-
-
-#: The one rest action.
-REST: Final = Rest()
 
 
 @dataclass(frozen=True)
@@ -189,7 +171,7 @@ class SchedulePolicy:
     def decide(self, obs: Observation, rng: np.random.Generator) -> Practice | Rest:
         """``(a0, a1) = schedule.choose(abstract_state)`` as (strategy, controller) names."""
         a0, a1 = self.schedule.choose(obs.abstract_state, obs.block, rng, self.spec)
-        if self.spec.labels.A0[int(a0)] == "rest":  # the clinical spec's supported rest (sims.clinical)
+        if is_rest(self.spec.labels.A0[int(a0)]):  # the clinical spec's supported rest (sims.clinical)
             return REST
         return Practice(self.spec.labels.A1[int(a1)], self.spec.labels.A0[int(a0)])
 

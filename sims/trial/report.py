@@ -24,7 +24,7 @@ from typing import Any, Final
 import numpy as np
 
 from high_layer.files import atomic_write_json, atomic_write_text
-from sims.campaign.tasks import TaskOutcome
+from sims.campaign.store import TaskOutcome
 from sims.trial.config import TrialConfig
 from sims.trial.policies import policy_key
 from sims.trial.stats import interval, paired_difference

@@ -25,8 +25,8 @@ import numpy as np
 
 from high_layer.spec import load_camdp
 from sims.abstraction import Abstraction
-from sims.campaign.store import ResultStore
-from sims.campaign.tasks import Task, TaskOutcome, run_tasks
+from sims.campaign.store import ResultStore, TaskOutcome
+from sims.campaign.tasks import Task, run_tasks
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import CourseTask, run_course, run_course_group
 from sims.trial.policies import TrialPolicy, parse_policy, policy_key

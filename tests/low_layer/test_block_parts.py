@@ -11,10 +11,10 @@ import pytest
 from low_layer import CONTROLLERS, BlockMetrics, LowLevelState, run_block
 from low_layer.anthropometry import ModelParameterError
 from low_layer.arm import MAX_SPEED, ArmExo, cuff_torques, divergence
-from low_layer.block import block_physics
 from low_layer.controllers import ControllerError, resolve_controller
 from low_layer.model import build_model
 from low_layer.patient import PATIENTS
+from low_layer.physics import block_physics
 from low_layer.rates import physics_steps
 from low_layer.results import BlockError
 

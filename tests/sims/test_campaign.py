@@ -444,7 +444,8 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
 def test_dask_without_workers_or_scheduler_times_out_keeping_results(tmp_path, dask_command, free_port):
     import distributed
 
-    from sims.campaign.tasks import TaskOutcome, TasksLostError
+    from sims.campaign.store import TaskOutcome
+    from sims.campaign.tasks import TasksLostError
 
     dask = dask_command
     port = free_port

@@ -23,13 +23,12 @@ from sims.cli.main import main
 from sims.episode.setup import default_policy_path, default_spec_path
 from sims.trial import TrialConfig, TrialError, run_trial
 from sims.trial.course import CourseTask, course_seed, run_course
+from sims.trial.decisions import REST, Practice
 from sims.trial.policies import (
-    REST,
     ClinicianHeuristic,
     LastBlock,
     NoTherapy,
     Observation,
-    Practice,
     ProbeView,
     SchedulePolicy,
     parse_policy,
