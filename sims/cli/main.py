@@ -213,8 +213,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Exception as exc:  # noqa: BLE001 - sorted below: bad input, or a bug reported as one
             if is_user_error(exc):  # the error says what is wrong; numeric warnings on the way there do not
                 print(f"camdp {args.command}: error: {_user_message(exc)}", file=sys.stderr)
-                if from_console and getattr(exc, "writer_stopped", False):
-                    _exit_now(EXIT_USAGE)  # Rerun's stopped writer would hang the interpreter's exit
+                if from_console and _is_recording_error(exc):
+                    # Rerun's stopped writer would hang the interpreter's exit, and its threads may still
+                    # log the failure in their own words: the one line above is the whole report.
+                    _exit_now(EXIT_USAGE, quiet_native=True)
                 return EXIT_USAGE
             _print_numeric(args.command, numeric)
             _report_bug(args.command, exc, args.debug)
@@ -223,11 +225,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
-def _exit_now(status: int) -> None:
-    """End the process at once with ``status``, after flushing the standard streams."""
+def _is_recording_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is a failed recording (:class:`sims.recording.guard.RecordingError`)."""
+    from sims.recording.guard import RecordingError
+
+    return isinstance(exc, RecordingError)
+
+
+def _exit_now(status: int, *, quiet_native: bool = False) -> NoReturn:
+    """End the process at once with ``status``, after flushing the standard streams.
+
+    With ``quiet_native``, file descriptor 2 is sent to ``/dev/null`` once Python's streams are flushed,
+    so that native threads (Rerun's file writer) add nothing after the command's own message.
+    """
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError, ValueError):
             stream.flush()
+    if quiet_native:
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
     os._exit(status)
 
 
