@@ -49,6 +49,7 @@ import numpy as np
 
 from sims.abstraction import Abstraction
 from sims.episode.actions import REST
+from sims.episode.backends import run_jobs
 from sims.trial.config import TrialConfig
 from sims.trial.decisions import Practice, Rest
 from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
@@ -135,13 +136,7 @@ def run_course(task: CourseTask) -> dict[str, Any]:
     """
     from low_layer import run_block
 
-    steps = course_steps(task)
-    try:
-        job = next(steps)
-        while True:
-            job = steps.send(run_block(**{f: getattr(job, f) for f in job.__dataclass_fields__}))
-    except StopIteration as done:
-        return done.value
+    return run_jobs(course_steps(task), run_block)
 
 
 def run_course_group(tasks: list[CourseTask]) -> dict[str, Any]:
