@@ -32,11 +32,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import LowLayerError
-from .jit import compiled
+from .jit import compiled, inlined
 
 __all__ = [
-    "CHAIN_FIELDS", "GRAVITY_SAMPLES", "ChainError", "chain_inverse_dynamics", "chain_rows", "chain_torques",
-    "chain_torques_many", "largest_gravity",
+    "CHAIN_FIELDS", "GRAVITY_SAMPLES", "ChainError", "chain_inertia", "chain_inverse_dynamics", "chain_rows",
+    "chain_torques", "chain_torques_many", "largest_gravity",
 ]  # fmt: skip
 
 #: Columns of a chain row: the axis (unit) and a point on it at the zero pose, the joint's ``qpos0`` (its zero angle),
@@ -56,6 +56,78 @@ _WORK: Final = 21
 
 class ChainError(LowLayerError):
     """A model's joints do not form a serial chain of hinges; the message names the joint or body."""
+
+
+#: Columns of a link's frame at a pose (:func:`_link_frames`): the joint's axis and point, the link's centre
+#: relative to that point, its inertia about the centre (``xx, yy, zz, xy, xz, yz``), all in world coordinates.
+_FRAME: Final = 15
+
+
+@inlined
+def _link_frames(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], frames: NDArray[np.float64]) -> None:
+    """Each link's frame at ``q`` into ``frames`` (shape (n, _FRAME)): the product of exponentials, outward."""
+    n = q.shape[0]
+    # the pose so far (rotation r, translation t of the product of exponentials)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    t0, t1, t2 = 0.0, 0.0, 0.0
+    for k in range(n):
+        c = col
+        ux, uy, uz = rows[k, c + _AX], rows[k, c + _AX + 1], rows[k, c + _AX + 2]
+        sx, sy, sz = rows[k, c + _PT], rows[k, c + _PT + 1], rows[k, c + _PT + 2]
+        # the axis and its point now (the pose of the joints before this one)
+        zx = r00 * ux + r01 * uy + r02 * uz
+        zy = r10 * ux + r11 * uy + r12 * uz
+        zz = r20 * ux + r21 * uy + r22 * uz
+        ax = r00 * sx + r01 * sy + r02 * sz + t0
+        ay = r10 * sx + r11 * sy + r12 * sz + t1
+        az = r20 * sx + r21 * sy + r22 * sz + t2
+        # this joint's exponential at the zero pose: rotation e about u by q - qpos0 (Rodrigues), then the pose
+        th = q[k] - rows[k, c + _Q0]
+        ct, st = math.cos(th), math.sin(th)
+        vt = 1.0 - ct
+        e00, e01, e02 = ct + ux * ux * vt, ux * uy * vt - uz * st, ux * uz * vt + uy * st
+        e10, e11, e12 = uy * ux * vt + uz * st, ct + uy * uy * vt, uy * uz * vt - ux * st
+        e20, e21, e22 = uz * ux * vt - uy * st, uz * uy * vt + ux * st, ct + uz * uz * vt
+        f0 = sx - (e00 * sx + e01 * sy + e02 * sz)
+        f1 = sy - (e10 * sx + e11 * sy + e12 * sz)
+        f2 = sz - (e20 * sx + e21 * sy + e22 * sz)
+        t0, t1, t2 = (
+            r00 * f0 + r01 * f1 + r02 * f2 + t0,
+            r10 * f0 + r11 * f1 + r12 * f2 + t1,
+            r20 * f0 + r21 * f1 + r22 * f2 + t2,
+        )
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            r00 * e00 + r01 * e10 + r02 * e20, r00 * e01 + r01 * e11 + r02 * e21, r00 * e02 + r01 * e12 + r02 * e22,
+            r10 * e00 + r11 * e10 + r12 * e20, r10 * e01 + r11 * e11 + r12 * e21, r10 * e02 + r11 * e12 + r12 * e22,
+            r20 * e00 + r21 * e10 + r22 * e20, r20 * e01 + r21 * e11 + r22 * e21, r20 * e02 + r21 * e12 + r22 * e22,
+        )  # fmt: skip
+        # the link's centre now, from the joint's point
+        mx, my, mz = rows[k, c + _COM], rows[k, c + _COM + 1], rows[k, c + _COM + 2]
+        gx = r00 * mx + r01 * my + r02 * mz + t0 - ax
+        gy = r10 * mx + r11 * my + r12 * mz + t1 - ay
+        gz = r20 * mx + r21 * my + r22 * mz + t2 - az
+        # inertia now, I = R I0 R^T: B = I0 R^T column by column, then J = R B (symmetric: its upper triangle)
+        i = c + _IN
+        ixx, iyy, izz = rows[k, i], rows[k, i + 1], rows[k, i + 2]
+        ixy, ixz, iyz = rows[k, i + 3], rows[k, i + 4], rows[k, i + 5]
+        b00 = ixx * r00 + ixy * r01 + ixz * r02
+        b10 = ixy * r00 + iyy * r01 + iyz * r02
+        b20 = ixz * r00 + iyz * r01 + izz * r02
+        b01 = ixx * r10 + ixy * r11 + ixz * r12
+        b11 = ixy * r10 + iyy * r11 + iyz * r12
+        b21 = ixz * r10 + iyz * r11 + izz * r12
+        b02 = ixx * r20 + ixy * r21 + ixz * r22
+        b12 = ixy * r20 + iyy * r21 + iyz * r22
+        b22 = ixz * r20 + iyz * r21 + izz * r22
+        row = frames[k]
+        row[0], row[1], row[2], row[3], row[4], row[5] = zx, zy, zz, ax, ay, az
+        row[6], row[7], row[8] = gx, gy, gz
+        row[9] = r00 * b00 + r01 * b10 + r02 * b20
+        row[12] = r00 * b01 + r01 * b11 + r02 * b21
+        row[13] = r00 * b02 + r01 * b12 + r02 * b22
+        row[10] = r10 * b01 + r11 * b11 + r12 * b21
+        row[14] = r10 * b02 + r11 * b12 + r12 * b22
+        row[11] = r20 * b02 + r21 * b12 + r22 * b22
 
 
 @compiled
@@ -85,88 +157,39 @@ def chain_torques(
         Receives the joint torques, N m, armature times ``ddq`` included.
     """
     n = q.shape[0]
+    frames = np.empty((n, _FRAME))
+    _link_frames(rows, col, q, frames)
     w = np.empty((n, _WORK))
-    # the pose so far (rotation r, translation t of the product of exponentials), and the previous link's
-    # angular velocity and acceleration, reference point and its linear acceleration (the base: gravity up)
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-    t0, t1, t2 = 0.0, 0.0, 0.0
+    # the previous link's angular velocity and acceleration, reference point and its linear acceleration
+    # (the base: gravity up)
     w0, w1, w2, a0, a1, a2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     p0, p1, p2 = 0.0, 0.0, 0.0
     v0, v1, v2 = -gravity[0], -gravity[1], -gravity[2]
     for k in range(n):
-        c = col
-        ux, uy, uz = rows[k, c + _AX], rows[k, c + _AX + 1], rows[k, c + _AX + 2]
-        sx, sy, sz = rows[k, c + _PT], rows[k, c + _PT + 1], rows[k, c + _PT + 2]
-        # the axis and its point now (the pose of the joints before this one)
-        zx = r00 * ux + r01 * uy + r02 * uz
-        zy = r10 * ux + r11 * uy + r12 * uz
-        zz = r20 * ux + r21 * uy + r22 * uz
-        ax = r00 * sx + r01 * sy + r02 * sz + t0
-        ay = r10 * sx + r11 * sy + r12 * sz + t1
-        az = r20 * sx + r21 * sy + r22 * sz + t2
-        # acceleration of that point as a point of the previous link
+        fr = frames[k]
+        zx, zy, zz, ax, ay, az = fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]
+        # acceleration of the joint's point as a point of the previous link
         dx, dy, dz = ax - p0, ay - p1, az - p2
         cx, cy, cz = w1 * dz - w2 * dy, w2 * dx - w0 * dz, w0 * dy - w1 * dx
         v0 += a1 * dz - a2 * dy + w1 * cz - w2 * cy
         v1 += a2 * dx - a0 * dz + w2 * cx - w0 * cz
         v2 += a0 * dy - a1 * dx + w0 * cy - w1 * cx
         p0, p1, p2 = ax, ay, az
-        # this joint's exponential at the zero pose: rotation e about u by q - qpos0 (Rodrigues), then the pose
-        th = q[k] - rows[k, c + _Q0]
-        ct, st = math.cos(th), math.sin(th)
-        vt = 1.0 - ct
-        e00, e01, e02 = ct + ux * ux * vt, ux * uy * vt - uz * st, ux * uz * vt + uy * st
-        e10, e11, e12 = uy * ux * vt + uz * st, ct + uy * uy * vt, uy * uz * vt - ux * st
-        e20, e21, e22 = uz * ux * vt - uy * st, uz * uy * vt + ux * st, ct + uz * uz * vt
-        f0 = sx - (e00 * sx + e01 * sy + e02 * sz)
-        f1 = sy - (e10 * sx + e11 * sy + e12 * sz)
-        f2 = sz - (e20 * sx + e21 * sy + e22 * sz)
-        t0, t1, t2 = (
-            r00 * f0 + r01 * f1 + r02 * f2 + t0,
-            r10 * f0 + r11 * f1 + r12 * f2 + t1,
-            r20 * f0 + r21 * f1 + r22 * f2 + t2,
-        )
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            r00 * e00 + r01 * e10 + r02 * e20, r00 * e01 + r01 * e11 + r02 * e21, r00 * e02 + r01 * e12 + r02 * e22,
-            r10 * e00 + r11 * e10 + r12 * e20, r10 * e01 + r11 * e11 + r12 * e21, r10 * e02 + r11 * e12 + r12 * e22,
-            r20 * e00 + r21 * e10 + r22 * e20, r20 * e01 + r21 * e11 + r22 * e21, r20 * e02 + r21 * e12 + r22 * e22,
-        )  # fmt: skip
         # angular acceleration (with the previous link's velocity) and velocity of this link
         qd, qdd = dq[k], ddq[k]
         a0 += zx * qdd + (w1 * zz - w2 * zy) * qd
         a1 += zy * qdd + (w2 * zx - w0 * zz) * qd
         a2 += zz * qdd + (w0 * zy - w1 * zx) * qd
         w0, w1, w2 = w0 + zx * qd, w1 + zy * qd, w2 + zz * qd
-        # the link's centre now and its acceleration
-        mx, my, mz = rows[k, c + _COM], rows[k, c + _COM + 1], rows[k, c + _COM + 2]
-        gx = r00 * mx + r01 * my + r02 * mz + t0 - ax
-        gy = r10 * mx + r11 * my + r12 * mz + t1 - ay
-        gz = r20 * mx + r21 * my + r22 * mz + t2 - az
+        # the link's centre's acceleration
+        gx, gy, gz = fr[6], fr[7], fr[8]
         cx, cy, cz = w1 * gz - w2 * gy, w2 * gx - w0 * gz, w0 * gy - w1 * gx
-        m = rows[k, c + _MASS]
+        m = rows[k, col + _MASS]
         fx = m * (v0 + a1 * gz - a2 * gy + w1 * cz - w2 * cy)
         fy = m * (v1 + a2 * gx - a0 * gz + w2 * cx - w0 * cz)
         fz = m * (v2 + a0 * gy - a1 * gx + w0 * cy - w1 * cx)
-        # inertia now, I = R I0 R^T, times the angular acceleration and velocity
-        i = c + _IN
-        ixx, iyy, izz = rows[k, i], rows[k, i + 1], rows[k, i + 2]
-        ixy, ixz, iyz = rows[k, i + 3], rows[k, i + 4], rows[k, i + 5]
-        # B = I0 R^T column by column, then J = R B = R I0 R^T (symmetric: its upper triangle)
-        b00 = ixx * r00 + ixy * r01 + ixz * r02
-        b10 = ixy * r00 + iyy * r01 + iyz * r02
-        b20 = ixz * r00 + iyz * r01 + izz * r02
-        b01 = ixx * r10 + ixy * r11 + ixz * r12
-        b11 = ixy * r10 + iyy * r11 + iyz * r12
-        b21 = ixz * r10 + iyz * r11 + izz * r12
-        b02 = ixx * r20 + ixy * r21 + ixz * r22
-        b12 = ixy * r20 + iyy * r21 + iyz * r22
-        b22 = ixz * r20 + iyz * r21 + izz * r22
-        j00 = r00 * b00 + r01 * b10 + r02 * b20
-        j01 = r00 * b01 + r01 * b11 + r02 * b21
-        j02 = r00 * b02 + r01 * b12 + r02 * b22
-        j11 = r10 * b01 + r11 * b11 + r12 * b21
-        j12 = r10 * b02 + r11 * b12 + r12 * b22
-        j22 = r20 * b02 + r21 * b12 + r22 * b22
+        # the link's inertia now times the angular acceleration and velocity
+        j00, j11, j22, j01, j02, j12 = fr[9], fr[10], fr[11], fr[12], fr[13], fr[14]
         h0 = j00 * w0 + j01 * w1 + j02 * w2
         h1 = j01 * w0 + j11 * w1 + j12 * w2
         h2 = j02 * w0 + j12 * w1 + j22 * w2
@@ -193,6 +216,77 @@ def chain_torques(
         bx, by, bz = bx + row[6], by + row[7], bz + row[8]
         qx, qy, qz = ax, ay, az
         out[k] = row[0] * nx + row[1] * ny + row[2] * nz + rows[k, col + _ARM] * ddq[k]
+
+
+@compiled
+def chain_inertia(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """The joint-space inertia ``M(q)`` of a chain into ``out`` (composite rigid bodies; the formula).
+
+    ``M[i, j]`` (``i <= j``) is joint ``i``'s torque when joint ``j`` alone accelerates at 1 rad/s^2 from
+    rest: the composite of the links beyond ``j`` (mass ``m``, centre ``c``, inertia ``I_j`` about joint
+    ``j``'s point ``a_j``) turning about ``z_j`` needs the moment ``I_j z_j + (a_j - a_i) x (z_j x m (c -
+    a_j))`` about ``a_i``, projected on ``z_i`` (Featherstone 2008, ch. 6, in world coordinates); the
+    armature is on the diagonal. One outward pass for the frames and one inward for the composites,
+    where ``n`` calls of :func:`chain_torques` would repeat the outward pass ``n`` times.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (n, >= col + len(CHAIN_FIELDS))
+        The chain's rows from column ``col``.
+    col : int
+        First column of the chain's fields.
+    q : ndarray, shape (n,)
+        Joint angles (as ``qpos``).
+    out : ndarray, shape (n, n)
+        Receives ``M(q)``, kg m^2.
+    """
+    n = q.shape[0]
+    frames = np.empty((n, _FRAME))
+    _link_frames(rows, col, q, frames)
+    # the composite beyond each joint: mass, first moment (mass x centre) and inertia about the origin
+    mc, h0, h1, h2 = 0.0, 0.0, 0.0, 0.0
+    o00, o11, o22, o01, o02, o12 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(n - 1, -1, -1):
+        fr = frames[j]
+        m = rows[j, col + _MASS]
+        gx, gy, gz = fr[6] + fr[3], fr[7] + fr[4], fr[8] + fr[5]  # the link's centre in the world
+        g2 = gx * gx + gy * gy + gz * gz
+        mc += m
+        h0, h1, h2 = h0 + m * gx, h1 + m * gy, h2 + m * gz
+        o00 += fr[9] + m * (g2 - gx * gx)
+        o11 += fr[10] + m * (g2 - gy * gy)
+        o22 += fr[11] + m * (g2 - gz * gz)
+        o01 += fr[12] - m * gx * gy
+        o02 += fr[13] - m * gx * gz
+        o12 += fr[14] - m * gy * gz
+        zx, zy, zz, ax, ay, az = fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]
+        # the composite's inertia about a_j from the one about the origin (h = m c, the first moment):
+        # I_a = I_o + (m |a|^2 - 2 h . a) 1 + h a^T + a h^T - m a a^T
+        a2 = ax * ax + ay * ay + az * az
+        ha = h0 * ax + h1 * ay + h2 * az
+        d = mc * a2 - 2.0 * ha
+        i00 = o00 + d - mc * ax * ax + 2.0 * h0 * ax
+        i11 = o11 + d - mc * ay * ay + 2.0 * h1 * ay
+        i22 = o22 + d - mc * az * az + 2.0 * h2 * az
+        i01 = o01 - mc * ax * ay + h0 * ay + ax * h1
+        i02 = o02 - mc * ax * az + h0 * az + ax * h2
+        i12 = o12 - mc * ay * az + h1 * az + ay * h2
+        vx = i00 * zx + i01 * zy + i02 * zz
+        vy = i01 * zx + i11 * zy + i12 * zz
+        vz = i02 * zx + i12 * zy + i22 * zz
+        # the force the composite needs, z_j x m (c - a_j) = z_j x (h - m a_j)
+        rx, ry, rz = h0 - mc * ax, h1 - mc * ay, h2 - mc * az
+        fx, fy, fz = zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx
+        for i in range(j + 1):
+            fi = frames[i]
+            ex, ey, ez = ax - fi[3], ay - fi[4], az - fi[5]
+            mx = vx + ey * fz - ez * fy
+            my = vy + ez * fx - ex * fz
+            mz = vz + ex * fy - ey * fx
+            value = fi[0] * mx + fi[1] * my + fi[2] * mz
+            out[i, j] = value
+            out[j, i] = value
+        out[j, j] += rows[j, col + _ARM]
 
 
 @compiled

@@ -215,6 +215,7 @@ class Patient:
             "synergy_threshold": p.synergy_threshold,
             "synergy_abduction": _index(arm.kinds, "shoulder_abduction"),
             "synergy_elbow": _index(arm.kinds, "elbow_flexion"),
+            "drive_compensation": arm.drive_compensation if p.drive_compensation is None else p.drive_compensation,
             "kp": kp,
             "kd": kd,
             "drive": each(s.drive),

@@ -111,12 +111,18 @@ class PatientArm:
         study measured; 1 for the planar arm).
     gravity : tuple of float, length 3
         Gravitational acceleration, m/s^2.
+    drive_compensation : float
+        How far a patient on this arm raises its drive to make up for weakness, in [0, 1]
+        (:mod:`.paresis`), unless its :class:`~low_layer.patient.PatientParams` say otherwise: 0 on
+        the planar arm (its calibration and every seeded planar result rest on the strength-scaled
+        command), 1 on any other (weakness as a lower maximum, the paresis module's reasons).
     """
 
     kinds: tuple[str, ...]
     chain: NDArray[np.float64] | None
     gain_scale: tuple[float, ...]
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    drive_compensation: float = 1.0
 
     def __post_init__(self) -> None:
         n = len(joint_kinds(self.kinds))
@@ -129,6 +135,8 @@ class PatientArm:
                 )
         elif np.shape(self.chain) != (n, len(CHAIN_FIELDS)):
             raise PatientError(f"chain: expected shape ({n}, {len(CHAIN_FIELDS)}), got {np.shape(self.chain)}")
+        if not (math.isfinite(self.drive_compensation) and 0.0 <= self.drive_compensation <= 1.0):
+            raise PatientError(f"drive_compensation: expected a number in [0, 1], got {self.drive_compensation!r}")
 
     @property
     def n_joints(self) -> int:
@@ -142,7 +150,7 @@ class PatientArm:
         ``rows``: the human arm's chain rows if already read (the plant's ``arm_chain``), else read here.
         """
         if spec.closed_form:
-            return cls(tuple(spec.joint_kinds), None, (1.0,) * spec.n_joints, _gravity(model))
+            return cls(tuple(spec.joint_kinds), None, (1.0,) * spec.n_joints, _gravity(model), 0.0)
         if rows is None:
             rows = chain_rows(model, spec.human_joints)
             rows.setflags(write=False)
@@ -163,4 +171,4 @@ def _gravity(model: mujoco.MjModel) -> tuple[float, float, float]:
 
 
 #: The planar arm (closed-form belief, the cited gains as they are).
-PLANAR_ARM: Final = PatientArm(PLANAR, None, (1.0, 1.0))
+PLANAR_ARM: Final = PatientArm(PLANAR, None, (1.0, 1.0), drive_compensation=0.0)

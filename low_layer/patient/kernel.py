@@ -35,11 +35,11 @@ from numpy.typing import NDArray
 
 from ..jit import compiled, inlined
 from ..layout import Layout
-from ..serial_chain import CHAIN_FIELDS, chain_torques
+from ..serial_chain import CHAIN_FIELDS, chain_inertia, chain_torques
 from .fatigue import step as fatigue_step
 from .intention import BELIEF_FIELDS, intention_command
 from .noise import noise_torque, ou_step
-from .paresis import paretic, target_load
+from .paresis import compensated, paretic, target_load
 from .slacking import continuous_update, per_repetition_update
 from .spasticity import delay_push, stretch_reflex, tone
 from .synergy import abduction_load, synergy_torque
@@ -50,7 +50,7 @@ __all__ = ["CONSTANTS", "INPUTS", "OUTPUTS", "STATE", "chain_intention", "observ
 #: then the strategy's co-contraction, noise, slacking, the step, fatigue's rest terms and the
 #: slacking mode (continuous adaptation 1/0, per-repetition adaptation 1/0), the flexion synergy
 #: (coupling, threshold, the indices of the abducting and the elbow joint, -1 on an arm without
-#: them: :mod:`.synergy`); per joint the
+#: them: :mod:`.synergy`), the drive compensation of weakness (:mod:`.paresis`); per joint the
 #: intention gains (already scaled by the strategy), its drive, paresis, spasticity (reflex gain
 #: already scaled by the strategy, its thresholds, stretch direction), tone (stiffness, damping, rest
 #: angle) and fatigue rates.
@@ -61,7 +61,7 @@ CONSTANTS: Final = Layout(
         "cocontraction", "noise_cv", "noise_floor", "noise_a", "noise_b",
         "slacking_alpha", "error_saturation", "effort_floor", "forgetting", "adapt", "per_repetition",
         "dt", "rest_multiplier", "rest_load",
-        "synergy_coupling", "synergy_threshold", "synergy_abduction", "synergy_elbow",
+        "synergy_coupling", "synergy_threshold", "synergy_abduction", "synergy_elbow", "drive_compensation",
     ),
     joints=(
         "kp", "kd", "drive", "tau_max", "strength", "reflex_gain", "reflex_threshold", "reflex_angle",
@@ -84,6 +84,7 @@ _GB, _IB = (CONSTANTS.index(f) for f in ("gravity_belief", "inertia_belief"))
 _SYN_C, _SYN_TH, _SYN_ABD, _SYN_EL = CONSTANTS.indices(
     "synergy_coupling", "synergy_threshold", "synergy_abduction", "synergy_elbow"
 )
+_COMP = CONSTANTS.index("drive_compensation")
 _COC, _CV, _NF, _NA, _NB = CONSTANTS.indices("cocontraction", "noise_cv", "noise_floor", "noise_a", "noise_b")
 _ALPHA, _ESAT, _FLOOR, _FORGET = CONSTANTS.indices("slacking_alpha", "error_saturation", "effort_floor", "forgetting")
 _ADAPT, _PER_REP, _DT, _RMUL, _REST_LOAD = CONSTANTS.indices(
@@ -146,7 +147,7 @@ def patient_step(
         )
     x[_SLOT] = delay_push(line, int(x[_SLOT]), dq, out[_REFLEX])
     w = x[_EFFORT]
-    dt, rmul, rest_load = c[_DT], c[_RMUL], c[_REST_LOAD]
+    dt, rmul, rest_load, comp = c[_DT], c[_RMUL], c[_REST_LOAD], c[_COMP]
     err2 = 0.0
     for j in range(n):
         e = q_ref[j] - q[j]
@@ -156,6 +157,8 @@ def patient_step(
         if drives:
             u = out[_VOL, j]
             u *= dr * w
+            if comp > 0.0:  # the patient raises its drive by strength^-comp (none: the planar arm's default)
+                u = compensated(u, cj[j, _STRENGTH], comp)
             vol = paretic(u, cj[j, _STRENGTH], cj[j, _TMAX], 1.0 - xj[j, _MF])
             tl = target_load(u, cj[j, _STRENGTH], cj[j, _TMAX], c[_COC] if dr > 0.0 else 0.0)
         else:
@@ -190,21 +193,77 @@ def patient_step(
 def chain_intention(
     c: NDArray[np.float64], cj: NDArray[np.float64], sensed: NDArray[np.float64], out: NDArray[np.float64]
 ) -> None:
-    """The intention command on an arm of any shape into ``out``: ``Kp e + Kd de + i_b (M ddq_ref + C) + g_b G``.
+    """The intention command on an arm of any shape into ``out``: ``Kp e + D de + i_b (M_b ddq_ref + C_b) + g_b G_b``.
 
     :func:`~.intention.intention_command`'s formula with the believed arm's chain
     (:func:`~low_layer.serial_chain.chain_torques`, the per-joint ``belief_*`` constants) in place of
-    the planar closed form, at the reference.
+    the planar closed form, at the reference; the damping is the cited ``Kd`` in series with what the
+    patient's sampled loop can apply, ``D = (Kd^-1 + dt M_b(q_ref)^-1)^-1 = Kd (M_b + dt Kd)^-1 M_b``
+    (``dt`` the patient's period). On a motion of believed inertia ``m`` that is ``Kd`` where ``m >> Kd
+    dt`` and ``m / dt`` where ``m << Kd dt``: a held-torque loop at ``dt`` goes unstable once its
+    damping passes ``2 m / dt``, and the shoulder's three axes have such light motions (the upper arm
+    turning about its own length with the elbow straight, and near abduction's gimbal a flexion
+    against a rotation that barely moves the arm). The planar arm's closed form has none and keeps
+    ``Kd``.
     """
     n = cj.shape[0]
     q, dq, q_ref, dq_ref = sensed[_Q], sensed[_DQ], sensed[_QR], sensed[_DQR]
-    zero, grav = np.zeros(n), np.empty(n)
-    chain_torques(cj, _CHAIN, np.zeros(3), q_ref, dq_ref, sensed[_DDQR], out)  # inertial terms
-    chain_torques(cj, _CHAIN, c[_GX : _GX + 3], q_ref, zero, zero, grav)  # gravity
+    # i_b (M ddq_ref + C) + g_b G in one Newton-Euler pass: the inertial terms are linear in ddq and the
+    # velocity terms quadratic in dq, so the pass at (sqrt(i_b) dq_ref, i_b ddq_ref, g_b gravity) gives them
     ib, gb = c[_IB], c[_GB]
+    root, scaled, gravity = math.sqrt(ib), np.empty(n), np.empty(3)
+    velocity = np.empty(n)
     for j in range(n):
-        e, de = q_ref[j] - q[j], dq_ref[j] - dq[j]
-        out[j] = cj[j, _KP] * e + cj[j, _KD] * de + ib * out[j] + gb * grav[j]
+        velocity[j] = root * dq_ref[j]
+        scaled[j] = ib * sensed[_DDQR, j]
+    for i in range(3):
+        gravity[i] = gb * c[_GX + i]
+    chain_torques(cj, _CHAIN, gravity, q_ref, velocity, scaled, out)
+    # the damped velocity error, (M + dt Kd)^-1 M de: M de into `damped`, then M + dt Kd's Cholesky solve in place
+    inertia = np.empty((n, n))
+    chain_inertia(cj, _CHAIN, q_ref, inertia)
+    damped = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += inertia[i, k] * (dq_ref[k] - dq[k])
+        damped[i] = acc
+        inertia[i, i] += c[_DT] * cj[i, _KD]
+    cholesky_solve(inertia, damped)
+    for j in range(n):
+        out[j] += cj[j, _KP] * (q_ref[j] - q[j]) + cj[j, _KD] * damped[j]
+
+
+@inlined
+def cholesky_solve(a: NDArray[np.float64], b: NDArray[np.float64]) -> None:
+    """Solve ``a x = b`` for a symmetric positive-definite ``a``, shape (n, n), in place (``b`` becomes ``x``).
+
+    The Cholesky factorization written out for the few joints of an arm: in the patient's 100 Hz step
+    ``numpy.linalg.solve`` (LAPACK, with its copies) costs about 0.34 us for n = 4, more than the
+    factorization itself, and the step's whole budget is a few us.
+    """
+    n = b.shape[0]
+    for j in range(n):
+        d = a[j, j]
+        for k in range(j):
+            d -= a[j, k] * a[j, k]
+        d = math.sqrt(d)
+        a[j, j] = d
+        for i in range(j + 1, n):
+            v = a[i, j]
+            for k in range(j):
+                v -= a[i, k] * a[j, k]
+            a[i, j] = v / d
+    for i in range(n):  # L y = b
+        v = b[i]
+        for k in range(i):
+            v -= a[i, k] * b[k]
+        b[i] = v / a[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        v = b[i]
+        for k in range(i + 1, n):
+            v -= a[k, i] * b[k]
+        b[i] = v / a[i, i]
 
 
 @compiled

@@ -110,6 +110,10 @@ class PatientParams:
         elbow's paretic maximum a full shoulder-abduction effort drags into elbow flexion, >= 0 (0 none).
     synergy_threshold : float
         Abduction load below which nothing couples, in [0, 1).
+    drive_compensation : float or None
+        How far the patient raises its drive to make up for weakness, in [0, 1] (:mod:`.paresis`):
+        0 the healthy command scaled by strength, 1 the whole command up to the paretic maximum;
+        None (default) the arm's own (:attr:`~.joints.PatientArm.drive_compensation`).
     """
 
     name: str = "custom"
@@ -140,6 +144,7 @@ class PatientParams:
     noise_time_constant: float = 0.04
     synergy_coupling: float = 0.0
     synergy_threshold: float = 0.0
+    drive_compensation: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("strength", "tau_max", "kp", "kd", "reflex_angle_threshold", "fatigue_F", "fatigue_R"):
@@ -168,6 +173,11 @@ class PatientParams:
             if not is_number(value) or not math.isfinite(value):
                 raise PatientParamsError(f"{name}: expected a finite number, got {value!r}")
             object.__setattr__(self, name, float(value))
+        k = self.drive_compensation
+        if k is not None:
+            if not is_number(k) or not math.isfinite(k):
+                raise PatientParamsError(f"drive_compensation: expected a finite number or None, got {k!r}")
+            object.__setattr__(self, "drive_compensation", float(k))
         self._check()
 
     def _check(self) -> None:
@@ -222,6 +232,8 @@ class PatientParams:
         need(self.noise_time_constant >= 0, f"noise_time_constant: must be >= 0 s, got {self.noise_time_constant}")
         need(self.synergy_coupling >= 0, f"synergy_coupling: must be >= 0, got {self.synergy_coupling}")
         need(0 <= self.synergy_threshold < 1, f"synergy_threshold: must be in [0, 1), got {self.synergy_threshold}")
+        k = self.drive_compensation
+        need(k is None or 0 <= k <= 1, f"drive_compensation: must be in [0, 1] or None, got {k}")
 
     # -- derived spasticity parameters -------------------------------------------------------
 

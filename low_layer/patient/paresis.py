@@ -1,4 +1,4 @@
-"""Paresis: the voluntary torque is the intended torque scaled by strength and capped.
+"""Paresis: the voluntary torque is the intended torque, raised by drive compensation, scaled by strength, capped.
 
 With strength ``s_j`` in [0, 1] (1 = healthy, 0 = no movement) and the healthy maximum voluntary
 torque ``tau_max_j``, the paretic joint produces (FACTS; e.g. the strength-scaled torque generators
@@ -12,6 +12,22 @@ The *target load* seen by the fatigue model is the fraction of the joint's own (
 that is being asked for, ``TL_j = min(|s_j u_j| / (s_j tau_max_j), 1) = min(|u_j| / tau_max_j, 1)``,
 i.e. the fraction of the remaining motor pool that is recruited (0 for a joint with ``s_j = 0``),
 plus the strategy's co-contraction cost on a driven joint.
+
+**Drive compensation** ``k`` in [0, 1]: a weak patient raises its drive, ``u_j -> u_j / s_j^k``,
+before the formula above, so that
+
+    tau_vol_j = s_j^(1 - k) * clip(u_j, -s_j^k c_j tau_max_j, s_j^k c_j tau_max_j)
+
+``k = 0`` is the formula as written (the healthy command scaled by strength, as in the slacking
+simulations); ``k = 1`` is weakness as a lower maximum only, the definition of weakness as a
+decrease of maximum voluntary torque (McCrea, Eng & Hodgson 2003): a submaximal torque is produced
+whole, at a larger share of the paretic pool (the target load becomes ``|u_j| / (s_j tau_max_j)``),
+up to the paretic maximum ``s_j c_j tau_max_j``. People with stroke do recruit more of their paretic
+arm in submaximal tasks than its share of strength would give (Nguyen et al. 2023, J Neurophysiol
+130:608, bimanual forces), and a mildly impaired arm keeps its work area when it holds its own
+weight (Sukal, Ellis & Dewald 2007), which ``k = 0`` cannot show. ``k`` is the arm's
+(:attr:`~.joints.PatientArm.drive_compensation`: 0 on the planar arm, whose calibration and seeded
+results rest on ``k = 0``; 1 on any other) unless the patient's parameters set it.
 
 :func:`paretic` and :func:`target_load` are the formulas, for one joint in plain floats, compiled
 (``numba.njit``): the patient's step (:func:`~.kernel.patient_step`) calls them.
@@ -29,7 +45,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..jit import compiled
 
-__all__ = ["paretic", "paretic_torque", "target_load", "target_loads"]
+__all__ = ["compensated", "paretic", "paretic_torque", "target_load", "target_loads"]
+
+
+@compiled
+def compensated(u: float, strength: float, compensation: float) -> float:
+    """The intended torque with the drive raised to make up for weakness, ``u / strength**compensation``, N m.
+
+    ``u`` itself for ``compensation == 0`` or ``strength`` 0 or 1 (nothing to make up, or nothing to
+    raise).
+    """
+    if compensation > 0.0 and 0.0 < strength < 1.0:
+        return u / strength**compensation
+    return u
 
 
 @compiled

@@ -116,3 +116,36 @@ def test_bad_shapes_are_refused():
         chain_inverse_dynamics(rows, np.zeros(2), np.zeros(2), np.zeros(2))
     with pytest.raises(ChainError, match="rows, gravity"):
         chain_inverse_dynamics(rows[:, :5], np.zeros(4), np.zeros(4), np.zeros(4))
+
+
+def test_the_inertia_is_the_torques_of_unit_accelerations():
+    """``chain_inertia`` (composite bodies, one pass) against ``chain_torques`` column by column and MuJoCo's own."""
+    from low_layer.serial_chain import chain_inertia
+
+    rng = np.random.default_rng(3)
+    cases = [(build_model(arm=arm), joints) for arm in ("arm_exo", "arm4") for joints in (arm_spec(arm).human_joints,)]
+    cases.append((mujoco.MjModel.from_xml_string(_WELDED), ("j0", "j1", "j2")))
+    for model, joints in cases:
+        rows = chain_rows(model, joints)
+        n = len(joints)
+        for _ in range(5):
+            q = rng.uniform(-1.0, 1.5, n)
+            got = np.empty((n, n))
+            chain_inertia(rows, 0, q, got)
+            unit = np.stack(
+                [chain_inverse_dynamics(rows, q, np.zeros(n), e, (0.0, 0.0, 0.0)) for e in np.eye(n)], axis=1
+            )
+            np.testing.assert_allclose(got, unit, rtol=1e-12, atol=1e-14)
+            assert np.all(np.linalg.eigvalsh(got) > 0)
+    # the welded chain is the whole of its model: MuJoCo's own inertia, mj_fullM, at its joints
+    model = mujoco.MjModel.from_xml_string(_WELDED)
+    data = mujoco.MjData(model)
+    q = np.array([0.3, -0.4, 0.9])
+    dofs = [int(model.joint(j).dofadr[0]) for j in ("j0", "j1", "j2")]
+    data.qpos[[int(model.joint(j).qposadr[0]) for j in ("j0", "j1", "j2")]] = q
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    got = np.empty((3, 3))
+    chain_inertia(chain_rows(model, ("j0", "j1", "j2")), 0, q, got)
+    np.testing.assert_allclose(got, full[np.ix_(dofs, dofs)], atol=1e-12)
