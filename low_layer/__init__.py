@@ -22,9 +22,12 @@ Modules, one idea each:
 - :mod:`~low_layer.results`, :mod:`~low_layer.metrics`: what a block returns and its metrics;
 - :mod:`~low_layer.env`: the Gymnasium env.
 
-Importing the package is cheap: numba (and llvmlite) load, and the block loop compiles or loads
-from numba's cache, when the first block runs (:mod:`low_layer.jit`); :func:`compile_pending` says
-beforehand whether that first block will compile (20-30 s on a first run on a machine).
+Importing the package is cheap: it registers the env with Gymnasium (:mod:`~low_layer.registration`)
+and nothing more. The names below load their module on first use (``lazy_loader``, the scientific
+Python packages' lazy attributes), so MuJoCo, SciPy and the rest load with the first of them; numba
+(and llvmlite) load, and the block loop compiles or loads from numba's cache, when the first block
+runs (:mod:`low_layer.jit`); :func:`compile_pending` says beforehand whether that first block will
+compile (20-30 s on a first run on a machine).
 
 The registries, by name: :data:`CONTROLLERS` (defined in :mod:`~low_layer.controllers`),
 :data:`PATIENTS` and :data:`STRATEGIES` (defined in :mod:`~low_layer.patient`); all read-only.
@@ -39,32 +42,32 @@ The registries, by name: :data:`CONTROLLERS` (defined in :mod:`~low_layer.contro
 
 from __future__ import annotations
 
-from .batch import BlockJob, run_blocks
-from .block import rest, run_block
-from .controllers import CONTROLLERS
-from .env import ENV_ID, register_env
-from .loop import compile_pending
-from .outcomes import log_dimensionless_jerk, sparc
-from .patient import PATIENTS, STRATEGIES
-from .results import BlockEvent, BlockMetrics, BlockResult, BlockTrace, LowLevelState
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "CONTROLLERS",
-    "ENV_ID",
-    "PATIENTS",
-    "STRATEGIES",
-    "BlockEvent",
-    "BlockJob",
-    "BlockMetrics",
-    "BlockResult",
-    "BlockTrace",
-    "LowLevelState",
-    "compile_pending",
-    "log_dimensionless_jerk",
-    "rest",
-    "run_block",
-    "run_blocks",
-    "sparc",
-]
+import lazy_loader
+
+from .registration import ENV_ID, register_env
+
+if TYPE_CHECKING:  # what the lazy attributes are, for type checkers and IDEs
+    from .batch import BlockJob, run_blocks
+    from .block import rest, run_block
+    from .controllers import CONTROLLERS
+    from .loop import compile_pending
+    from .outcomes import log_dimensionless_jerk, sparc
+    from .patient import PATIENTS, STRATEGIES
+    from .results import BlockEvent, BlockMetrics, BlockResult, BlockTrace, LowLevelState
+
+#: Each lazy attribute by the module that defines it.
+_LAZY = {
+    "batch": ["BlockJob", "run_blocks"],
+    "block": ["rest", "run_block"],
+    "controllers": ["CONTROLLERS"],
+    "loop": ["compile_pending"],
+    "outcomes": ["log_dimensionless_jerk", "sparc"],
+    "patient": ["PATIENTS", "STRATEGIES"],
+    "results": ["BlockEvent", "BlockMetrics", "BlockResult", "BlockTrace", "LowLevelState"],
+}
+__getattr__, __dir__, _lazy_all = lazy_loader.attach(__name__, submod_attrs=_LAZY)
+__all__ = sorted([*_lazy_all, "ENV_ID", "register_env"])
 
 register_env()

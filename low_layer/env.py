@@ -23,11 +23,11 @@ from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
 from .physics import block_physics
 from .rates import CONTROL_DT, PATIENT_DT, physics_steps
+from .registration import ENV_ID, register_env
 from .results import BlockError
 
 __all__ = ["ENV_ID", "ArmExoEnv", "register_env"]
 
-ENV_ID: Final = "camdp/ArmExo-v0"
 #: Bound of the interaction-torque observations, N m (values beyond are clipped).
 OBS_TORQUE: Final = 200.0
 
@@ -242,9 +242,3 @@ class ArmExoEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
             ti = arm.interaction_torque()
             reward = -float(e @ e) - 1e-4 * float(tau_exo @ tau_exo) - 1e-3 * float(ti @ ti)
         return obs, reward, terminated, truncated, self._info(err)
-
-
-def register_env() -> None:
-    """Register :data:`ENV_ID` with Gymnasium (idempotent)."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="low_layer.env:ArmExoEnv")

@@ -24,13 +24,27 @@ def _python(code: str, **env: str) -> str:
     return done.stdout.strip()
 
 
-def test_import_loads_neither_numba_nor_llvmlite_and_still_registers_the_env() -> None:
+def test_import_loads_neither_numba_nor_mujoco_and_still_registers_the_env() -> None:
     out = _python(
         "import sys, gymnasium, low_layer\n"
-        "print('numba' in sys.modules, 'llvmlite' in sys.modules, 'control' in sys.modules,"
-        " low_layer.ENV_ID in gymnasium.registry, low_layer.jit.is_loaded())"
+        "heavy = ('numba', 'llvmlite', 'mujoco', 'scipy', 'control', 'low_layer.block')\n"
+        "print(*(name in sys.modules for name in heavy), low_layer.ENV_ID in gymnasium.registry)"
     )
-    assert out == "False False False True False"
+    assert out == "False False False False False False True"
+
+
+def test_the_package_s_names_load_their_modules_on_first_use() -> None:
+    out = _python(
+        "import sys, low_layer\n"
+        "names = sorted(low_layer.CONTROLLERS)\n"
+        "print('mujoco' in sys.modules, 'numba' in sys.modules, low_layer.jit.is_loaded(), names[0])\n"
+        "print(low_layer.run_block.__module__, 'run_block' in dir(low_layer), 'run_block' in low_layer.__all__)"
+    )
+    assert out.splitlines() == ["True False False assist_as_needed", "low_layer.block True True"]
+    with pytest.raises(AttributeError, match="run_blok"):
+        low_layer.run_blok  # noqa: B018 (the attribute access is the test)
+    for name in low_layer.__all__:
+        assert getattr(low_layer, name) is not None
 
 
 def test_compiled_functions_are_handles_until_first_use() -> None:
