@@ -67,7 +67,26 @@ _LAZY = {
     "patient": ["PATIENTS", "STRATEGIES"],
     "results": ["BlockEvent", "BlockMetrics", "BlockResult", "BlockTrace", "LowLevelState"],
 }
-__getattr__, __dir__, _lazy_all = lazy_loader.attach(__name__, submod_attrs=_LAZY)
-__all__ = sorted([*_lazy_all, "ENV_ID", "register_env"])
+__getattr__, __dir__, _ = lazy_loader.attach(__name__, submod_attrs=_LAZY)
+
+__all__ = [
+    "CONTROLLERS",
+    "ENV_ID",
+    "PATIENTS",
+    "STRATEGIES",
+    "BlockEvent",
+    "BlockJob",
+    "BlockMetrics",
+    "BlockResult",
+    "BlockTrace",
+    "LowLevelState",
+    "compile_pending",
+    "log_dimensionless_jerk",
+    "register_env",
+    "rest",
+    "run_block",
+    "run_blocks",
+    "sparc",
+]
 
 register_env()

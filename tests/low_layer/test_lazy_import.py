@@ -45,6 +45,10 @@ def test_the_package_s_names_load_their_modules_on_first_use() -> None:
         low_layer.run_blok  # noqa: B018 (the attribute access is the test)
     for name in low_layer.__all__:
         assert getattr(low_layer, name) is not None
+    # every lazy name is in __all__, and __all__ holds nothing else but the registration's
+    assert sorted(n for names in low_layer._LAZY.values() for n in names) == sorted(
+        set(low_layer.__all__) - {"ENV_ID", "register_env"}
+    )
 
 
 def test_compiled_functions_are_handles_until_first_use() -> None:
