@@ -20,7 +20,7 @@ Modules, one idea each:
   on per-joint arrays; :mod:`~low_layer.layout`: the named parameter layouts of its components
   (declared once, they give the packing and the positions); :mod:`~low_layer.jit`: compiled on first use;
 - :mod:`~low_layer.results`, :mod:`~low_layer.metrics`: what a block returns and its metrics;
-- :mod:`~low_layer.env`: the Gymnasium env.
+- :mod:`~low_layer.env`: the Gymnasium env; :mod:`~low_layer.registration`: its id and registration.
 
 Importing the package is cheap: it registers the env with Gymnasium (:mod:`~low_layer.registration`)
 and nothing more. The names below load their module on first use (``lazy_loader``, the scientific
