@@ -406,8 +406,8 @@ from sims.runtime.tasks import exit_with_parent
 
 def work(_):
     # one write of the whole line: print() writes the number and the newline apart, and two workers'
-    # writes could interleave on the shared pipe ("2280422807\n\n")
-    sys.stdout.write(f"{os.getpid()}\n")
+    # writes could interleave on the shared pipe ("2280422807\\n\\n")
+    sys.stdout.write(f"{os.getpid()}\\n")
     sys.stdout.flush()
     time.sleep(120)
 
