@@ -53,6 +53,7 @@ from sims.cli.options import (
 )
 from sims.runtime.executors import make_executor
 from sims.trial.config import HOURS_BETWEEN_SESSIONS, REST_BETWEEN_BLOCKS, SESSION_PRACTICE, TrialConfig
+from sims.trial.endpoints import ENDPOINTS
 from sims.trial.runner import run_trial
 
 __all__ = ["add_arguments", "interrupted_hint", "run"]
@@ -68,6 +69,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=TrialConfig.arm,
         choices=tuple(ARMS),
         help="arm-exo model: arm_exo (planar, 2 joints) or arm4 (3D: shoulder flexion, abduction, rotation, elbow)",
+    )
+    parser.add_argument(
+        "--endpoint",
+        default=TrialConfig.endpoint,
+        choices=tuple(ENDPOINTS),
+        help="primary endpoint: fm_proxy_change (the probe's continuous proxy, default), fm_ue_true_change (FM-UE "
+        "without rater error) or fm_ue_change (FM-UE as rated)",
     )
     parser.add_argument(
         "--block-duration",
@@ -157,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
         days_since_stroke=tuple(args.days_since_stroke) if args.days_since_stroke else None,
         uncertainty=args.uncertainty,
         arm=args.arm,
+        endpoint=args.endpoint,
     )
 
     def event(msg: str) -> None:

@@ -25,6 +25,7 @@ from low_layer.model import ARMS
 from sims import options as rules
 from sims.designs import DEFAULT_DESIGN, DESIGNS
 from sims.errors import SimsError
+from sims.trial.endpoints import DEFAULT_ENDPOINT, EndpointError, endpoint
 
 __all__ = [
     "COHORT_SEED_OFFSET",
@@ -97,6 +98,9 @@ class TrialConfig:
     arm : str
         The arm-exo model every block, rest and probe runs on (:data:`low_layer.model.ARMS`):
         ``"arm_exo"`` (planar, the default) or ``"arm4"`` (the four-joint 3D arm).
+    endpoint : str
+        The primary endpoint, a name in :data:`sims.trial.endpoints.ENDPOINTS` (default
+        ``fm_proxy_change``).
     """
 
     patients: int = 20
@@ -115,6 +119,7 @@ class TrialConfig:
     days_since_stroke: tuple[float, float] | None = None
     uncertainty: int = 0
     arm: str = "arm_exo"
+    endpoint: str = DEFAULT_ENDPOINT
 
     def __post_init__(self) -> None:
         for name, rule in (
@@ -155,6 +160,10 @@ class TrialConfig:
             object.__setattr__(self, "days_since_stroke", (lo, hi))
         if self.arm not in ARMS:
             raise TrialError(f"TrialConfig.arm: unknown arm {self.arm!r}; known: {list(ARMS)}")
+        try:
+            endpoint(self.endpoint)
+        except EndpointError as exc:
+            raise TrialError(str(exc)) from None
         if self.uncertainty != 0 or isinstance(self.uncertainty, bool):
             object.__setattr__(
                 self, "uncertainty", rules.UNCERTAINTY.check(self.uncertainty, "--uncertainty", TrialError)
@@ -189,4 +198,6 @@ class TrialConfig:
             del out["uncertainty"]
         if self.arm == "arm_exo":  # nor one on the planar arm
             del out["arm"]
+        if self.endpoint == DEFAULT_ENDPOINT:  # nor one with the default endpoint
+            del out["endpoint"]
         return out

@@ -68,6 +68,7 @@ from sims.episode.config import EpisodeConfig
 from sims.episode.decisions import Practice, Rest
 from sims.episode.stepper import EpisodeStepper
 from sims.trial.config import TrialConfig
+from sims.trial.endpoints import endpoint
 from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
 
 __all__ = [
@@ -510,14 +511,13 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
     }
     for what in ("rests", "abstraction"):
         timing[what] += stepper.timing[what]
-    return {
+    course = {
         "policy": task.policy_name,
         "describe": policy.describe(),
         "index": k,
         "patient": str(base.name),
         "baseline": baseline,
         "post": probe_summary(post),
-        "endpoint": float(post.fm_proxy) - float(baseline["fm_proxy"]),
         "fm_ue_baseline": fm_baseline,
         "fm_ue_post": fm_post,
         "fm_ue_change": fm_post - fm_baseline,
@@ -528,3 +528,5 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
         "seconds": time.perf_counter() - t_start,
         "cpu_seconds": time.process_time() - c_start,
     }
+    course["endpoint"] = endpoint(cfg.endpoint).value(course)
+    return course

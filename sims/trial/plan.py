@@ -36,7 +36,7 @@ def analysis_plan(config: TrialConfig, *, endpoint: str, endpoint_description: s
     ----------
     config : TrialConfig
     endpoint, endpoint_description : str
-        The primary endpoint's key and its description (:data:`sims.trial.report.ENDPOINT`).
+        The primary endpoint's key and its description (:data:`sims.trial.endpoints.ENDPOINTS`).
 
     Returns
     -------

@@ -48,6 +48,7 @@ from sims.recording.metadoc import metadata_markdown
 from sims.recording.reader import entity_columns, read_store
 from sims.recording.writer import RrdWriter
 from sims.trial.config import TrialConfig
+from sims.trial.endpoints import endpoint
 from sims.trial.policies import policy_key
 from sims.trial.report import policy_colors, short_labels
 
@@ -116,7 +117,8 @@ def trial_markdown(report: Mapping[str, Any]) -> str:
     lines = [metadata_markdown(head, "CaMDP virtual trial", "Trial")]
     comps = report.get("comparisons") or []
     if comps:
-        lines += ["## Paired comparisons (a - b, FM-proxy points)", "", "| a | b | difference | 95 % t CI | p |",
+        measure = endpoint(report["endpoint"]).label
+        lines += [f"## Paired comparisons (a - b, {measure} points)", "", "| a | b | difference | 95 % t CI | p |",
                   "| --- | --- | --- | --- | --- |"]  # fmt: skip
         for c in comps:
             lo, hi = c["ci"]

@@ -1,6 +1,7 @@
 """The trial's report: ``trial.json``, ``summary.md`` and the figures, from the course results.
 
-The **endpoint** is the change of the Fugl-Meyer-like probe proxy (0-66,
+The **endpoint** is the trial's (:attr:`~sims.trial.config.TrialConfig.endpoint`, a name in
+:data:`sims.trial.endpoints.ENDPOINTS`); by default the change of the Fugl-Meyer-like probe proxy (0-66,
 :func:`low_layer.outcomes.probe_score.fugl_meyer_proxy`) from the baseline probe (start of session
 1) to the post-course probe (rested, one interval after the last session: the trial's
 post-treatment assessment). Per policy: its mean with a 95 % t interval over patients, the
@@ -28,6 +29,7 @@ from low_layer.outcomes.fugl_meyer import fm_ue_mcid
 from sims.runtime.store import TaskOutcome
 from sims.trial.ancova import AncovaError, ancova
 from sims.trial.config import TrialConfig
+from sims.trial.endpoints import endpoint
 from sims.trial.plan import PLAN_FILE, plan_digest
 from sims.trial.policies import course_key, policy_key
 from sims.trial.robust import SIGN_FLIP_SHARE
@@ -35,8 +37,6 @@ from sims.trial.robust_report import robust_section, robust_summary
 from sims.trial.stats import interval, paired_difference, spread
 
 __all__ = [
-    "ENDPOINT",
-    "ENDPOINT_DESCRIPTION",
     "assessment_labels",
     "policy_colors",
     "recovery_curve",
@@ -44,11 +44,6 @@ __all__ = [
     "write_report",
 ]
 
-ENDPOINT: Final = "fm_proxy_change"
-ENDPOINT_DESCRIPTION: Final = (
-    "change of the Fugl-Meyer-like probe proxy (0-66) from the baseline probe (start of session 1) "
-    "to the post-course probe (rested, one interval after the last session)"
-)
 Courses = Mapping[str, Sequence[Mapping[str, Any] | None]]
 
 
@@ -255,7 +250,8 @@ def _summary(report: Mapping[str, Any]) -> str:
         "Student-t 95 % over patients; differences are paired (same patients, same seeds). Dose, fatigue and rests "
         "are per-patient totals shown as median (min-max) over patients, never an interval below 0.",
         "",
-        "| policy | endpoint (FM-proxy points) | n | active repetitions | active minutes | mean fatigue MF "
+        f"| policy | endpoint ({endpoint(report['endpoint']).label} points) | n | active repetitions | active minutes "
+        "| mean fatigue MF "
         "| safety stops | rests |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -386,6 +382,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
     names = list(report["policies"])
     color = policy_colors(names)
     label = short_labels(names)
+    measure = endpoint(report["endpoint"]).label
     labels = report["assessments"]
     x = np.arange(len(labels))
     tick_rot: dict[str, Any] = {"rotation": 30, "ha": "right"} if len(labels) > 5 else {}
@@ -455,7 +452,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
                        marker=_MARKERS[i % len(_MARKERS)], zorder=2 + i)  # fmt: skip
     ax.axhline(0, color="0.5", lw=0.8)
     ax.set_xlabel("active repetitions over the course (dose)")
-    ax.set_ylabel("FM-proxy change, baseline to post (points)")
+    ax.set_ylabel(f"{measure} change, baseline to post (points)")
     ax.set_title("Gain against dose (one point per patient and policy)", fontsize=10)
     fig.legend(fontsize=8, loc="outside right upper", title="policy", title_fontsize=8)
     fig.savefig(out / "gain_vs_dose.png", dpi=150)
@@ -477,7 +474,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
         ax.set_ylim(-0.7, len(comps) - 0.3)
         lim = max(abs(v) for c in comps for v in (c["diff"], *(b for b in c["ci"] if b is not None)))
         ax.set_xlim(-1.1 * lim, 1.1 * lim)
-        ax.set_xlabel("endpoint difference, first minus second (FM-proxy points; 95 % t CI)")
+        ax.set_xlabel(f"endpoint difference, first minus second ({measure} points; 95 % t CI)")
         ax.annotate("\u2190 favours the second", (0.49, 1.0), xycoords="axes fraction", xytext=(0, 4),
                     textcoords="offset points", ha="right", va="bottom", fontsize=8, color="0.3")  # fmt: skip
         ax.annotate("favours the first \u2192", (0.51, 1.0), xycoords="axes fraction", xytext=(0, 4),
@@ -507,6 +504,7 @@ def write_report(
     ``plan`` is the analysis plan written before the first course (:mod:`sims.trial.plan`): copied
     into ``trial.json`` with its digest and ``plan_written``, when it was written.
     """
+    primary = endpoint(config.endpoint)
     names = list(config.policies)
     describe = {}
     for name in names:
@@ -543,8 +541,8 @@ def write_report(
     done = [c for per in courses.values() for c in per if c is not None]
     failed = [{"key": o.key, "error": o.error} for o in outcomes if o.status == "failed"]
     report: dict[str, Any] = {
-        "endpoint": ENDPOINT,
-        "endpoint_description": ENDPOINT_DESCRIPTION,
+        "endpoint": primary.name,
+        "endpoint_description": primary.description,
         "config": config.as_dict(),
         "assessments": assessment_labels(config.sessions),
         "statistics": {

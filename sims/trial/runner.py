@@ -45,10 +45,11 @@ from sims.runtime.store import ResultStore, TaskOutcome
 from sims.runtime.tasks import Task, run_tasks
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import CourseTask, run_course, run_course_group
+from sims.trial.endpoints import endpoint
 from sims.trial.plan import PLAN_FILE, analysis_plan, plan_digest
 from sims.trial.policies import TrialPolicy, course_key, parse_policy, policy_file, policy_key
 from sims.trial.recording import write_trial_recording
-from sims.trial.report import ENDPOINT, ENDPOINT_DESCRIPTION, write_report
+from sims.trial.report import write_report
 
 __all__ = ["TrialResult", "course_key", "iter_tasks", "make_tasks", "run_trial", "trial_cohort", "trial_patient"]
 
@@ -286,7 +287,8 @@ def run_trial(
     BATCH.check(batch, "--batch", TrialError)
     _policies(config, policies)
     digests = input_digests(_inputs(config, policies), error=TrialError)
-    plan = analysis_plan(config, endpoint=ENDPOINT, endpoint_description=ENDPOINT_DESCRIPTION)
+    primary = endpoint(config.endpoint)
+    plan = analysis_plan(config, endpoint=primary.name, endpoint_description=primary.description)
     plan_sha = plan_digest(plan)
 
     def check(store: ResultStore) -> None:

@@ -13,9 +13,11 @@ import pytest
 from sims.runtime.files import sha256_json
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import CourseTask, run_course
+from sims.trial.endpoints import DEFAULT_ENDPOINT, ENDPOINTS
 from sims.trial.plan import PLAN_FILE, analysis_plan
-from sims.trial.report import ENDPOINT, ENDPOINT_DESCRIPTION
 from sims.trial.runner import run_trial
+
+ENDPOINT, ENDPOINT_DESCRIPTION = DEFAULT_ENDPOINT, ENDPOINTS[DEFAULT_ENDPOINT].description
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore::ResourceWarning"),
