@@ -157,8 +157,7 @@ def patient_step(
         if drives:
             u = out[_VOL, j]
             u *= dr * w
-            if comp > 0.0:  # the patient raises its drive by strength^-comp (none: the planar arm's default)
-                u = compensated(u, cj[j, _STRENGTH], comp)
+            u = compensated(u, cj[j, _STRENGTH], comp)  # raised by strength^-comp (u itself at comp 0: planar)
             vol = paretic(u, cj[j, _STRENGTH], cj[j, _TMAX], 1.0 - xj[j, _MF])
             tl = target_load(u, cj[j, _STRENGTH], cj[j, _TMAX], c[_COC] if dr > 0.0 else 0.0)
         else:
