@@ -1,7 +1,7 @@
 """The unassisted probe on the 3D arm ``arm4``: the FM-UE arm items the model performs, NIHSS item 5, the work area.
 
 A fixed set of short blocks of :func:`~low_layer.block.run_block` on ``arm4``, always the same, scored
-by :func:`~low_layer.outcomes.fm_items.score_fm_items`. Every movement is unassisted: exo
+by :func:`~low_layer.outcomes.probe3d_score.score_fm_items`. Every movement is unassisted: exo
 ``transparent``, patient ``active``, the patient told to try (effort reset to 1 at the start and before
 each movement, as in :func:`~low_layer.probe.run_probe`); fatigue carries from block to block and from
 ``state``. Before each movement the examiner places the arm at its start: an exo-held block
@@ -67,13 +67,8 @@ from .block import run_block
 from .exercise import LEAD_IN_TOLERANCE, JointExercise
 from .ik import TARGET_MARGIN, UnreachableTargetError, shoulder_position, solve_ik
 from .model import arm_spec
-from .outcomes.fm_items import (
-    MOVEMENTS,
-    CoordinationTrace,
-    FMItemScores,
-    MovementTrace,
-    score_fm_items,
-)
+from .outcomes.fm_items import MOVEMENTS, CoordinationTrace, MovementTrace
+from .outcomes.probe3d_score import FMItemScores, score_fm_items
 from .patient import PATIENTS, PatientParams, PatientState
 from .physics import block_physics
 from .probe import run_probe
@@ -144,7 +139,7 @@ class Probe3D:
     Attributes
     ----------
     fm_proxy : float
-        FM-UE proxy, 0..66 (:func:`~low_layer.outcomes.fm_items.fm_proxy`).
+        FM-UE proxy, 0..66 (:func:`~low_layer.outcomes.probe3d_score.fm_proxy`).
     nihss_motor_arm : int
         NIHSS item-5 estimate, 0..4.
     items : tuple of (str, int)

@@ -1,4 +1,4 @@
-"""Fugl-Meyer upper-extremity items scored 0/1/2 from the 3D arm's unassisted blocks, and a 0-66 proxy.
+"""Fugl-Meyer upper-extremity items scored 0/1/2 from the 3D arm's unassisted blocks.
 
 The FM-UE (Fugl-Meyer et al. 1975, Scand J Rehabil Med 7:13) scores 33 items 0 (cannot be
 performed), 1 (performed partly) or 2 (performed faultlessly); the item wording and the scoring
@@ -58,24 +58,14 @@ unaffected side" (the model has no unaffected side; the reference's pace stands 
 (its gap between 5 and 6 s is given to 1); and 0 if any movement never arrives (the task was not
 performed, the manual's 0 "cannot be performed").
 
-**The 0-66 proxy** (:func:`fm_proxy`): the ten scored items count their points (20 of 66). The 23
-items the model cannot perform (46 points) are *imputed*, as
-:func:`~low_layer.outcomes.probe_score.fugl_meyer_proxy` does, from what was measured: the items of
-part A not performed (reflexes, scapula, forearm rotation, hand to lumbar spine: 18 points) and parts
-B and C (wrist and hand, 24 points) score the share of part A's scored points the patient earned
-times their maximum, i.e. distal function imputed from proximal function (an assumption that often
-fails: hand recovery lags the shoulder's, Twitchell 1951); D's tremor item (2 points) the share of
-D's scored points; and A V "normal reflex activity" (2 points) is given only if every scored item of
-A IV is 2, as the manual scores it only when part IV is full, then by the part A share. So the proxy
-is ``66 x`` a weighted share of the measured points, not an FM-UE assessment.
+The 0-66 proxy built from these items, and the probe's whole score (with NIHSS item 5), are
+:mod:`low_layer.outcomes.probe3d_score`'s.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import Final
 
 import numpy as np
@@ -83,8 +73,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from low_layer.errors import LowLayerError
 
-from .fugl_meyer import FM_UE_MAX, FULL, NONE
-from .probe_score import nihss_motor_arm
+from .fugl_meyer import FULL, NONE
 
 __all__ = [
     "ABDUCTION_FAULT_DEG",
@@ -92,7 +81,6 @@ __all__ = [
     "DYSMETRIA_NONE_M",
     "DYSMETRIA_SLIGHT_M",
     "ELBOW_FAULT_DEG",
-    "IMPUTED_ITEMS",
     "LATE_PHASE",
     "MOVEMENTS",
     "SCORED_ITEMS",
@@ -101,15 +89,12 @@ __all__ = [
     "CoordinationScore",
     "CoordinationTrace",
     "FMItemError",
-    "FMItemScores",
     "IsolatedScore",
     "MovementTrace",
     "coordination_items",
     "excursion_score",
-    "fm_proxy",
     "isolated_movement",
     "reached_fraction",
-    "score_fm_items",
 ]
 
 #: Joint indices in ``arm4``'s order.
@@ -135,21 +120,6 @@ SCORED_ITEMS: Final = (
     "D.dysmetria",
     "D.time",
 )
-#: The items the model cannot perform, with their points and the share that imputes them ("A": part A's
-#: scored share, "D": part D's, "A.V": part A's share if every scored A IV item is 2, else 0).
-IMPUTED_ITEMS: Final = MappingProxyType(
-    {
-        "A.I.reflexes (biceps/finger flexors, triceps)": (4, "A"),
-        "A.II.flexor (shoulder retraction, elevation, forearm supination)": (6, "A"),
-        "A.II.extensor.forearm_pronation": (2, "A"),
-        "A.III (hand to lumbar spine, pronation-supination at elbow 90)": (4, "A"),
-        "A.IV.pronation_supination (elbow 0)": (2, "A"),
-        "A.V.normal_reflex_activity": (2, "A.V"),
-        "B wrist": (10, "A"),
-        "C hand": (14, "A"),
-        "D.tremor": (2, "D"),
-    }
-)
 #: Elbow flexion beyond the start that faults an item demanding the elbow at 0 deg, deg (assumption).
 ELBOW_FAULT_DEG: Final = 15.0
 #: Abduction beyond the start that faults a shoulder-flexion item, deg (assumption).
@@ -164,8 +134,6 @@ DYSMETRIA_NONE_M, DYSMETRIA_SLIGHT_M = 0.02, 0.05
 TIME_FULL_S, TIME_NONE_S = 2.0, 6.0
 
 _N_JOINTS: Final = 4
-_SCORED_A: Final = 16  # points of the scored part-A items
-_SCORED_D: Final = 4
 
 
 class FMItemError(LowLayerError):
@@ -404,169 +372,3 @@ def coordination_items(trace: CoordinationTrace) -> CoordinationScore:
     dysmetria = 2 if median_miss <= DYSMETRIA_NONE_M else (1 if median_miss <= DYSMETRIA_SLIGHT_M else 0)
     time = 0 if not all(arrived) else (2 if extra < TIME_FULL_S else (1 if extra < TIME_NONE_S else 0))
     return CoordinationScore(dysmetria, time, np.array(miss), np.array(lag), np.array(arrived), extra)
-
-
-def fm_proxy(items: Mapping[str, int]) -> tuple[float, dict[str, float]]:
-    """The 0-66 proxy from the ten scored items (imputation of the module docstring).
-
-    Parameters
-    ----------
-    items : mapping of str to int
-        Every name of :data:`SCORED_ITEMS`, each 0, 1 or 2.
-
-    Returns
-    -------
-    total : float
-        Scored plus imputed points, 0..66.
-    imputed : dict of str to float
-        The points given to each item of :data:`IMPUTED_ITEMS`.
-    """
-    missing = [k for k in SCORED_ITEMS if k not in items]
-    if missing:
-        raise FMItemError(f"items: missing {missing[0]!r}")
-    bad = {k: v for k, v in items.items() if isinstance(v, bool) or v not in (0, 1, 2)}
-    if bad:
-        k = next(iter(bad))
-        raise FMItemError(f"items[{k!r}]: expected 0, 1 or 2, got {bad[k]!r}")
-    a_points = sum(items[k] for k in SCORED_ITEMS if k.startswith("A."))
-    d_points = sum(items[k] for k in SCORED_ITEMS if k.startswith("D."))
-    full_iv = all(items[k] == 2 for k in SCORED_ITEMS if k.startswith("A.IV."))
-    share = {"A": a_points / _SCORED_A, "D": d_points / _SCORED_D, "A.V": a_points / _SCORED_A if full_iv else 0.0}
-    imputed = {name: points * share[by] for name, (points, by) in IMPUTED_ITEMS.items()}
-    total = float(sum(items[k] for k in SCORED_ITEMS) + sum(imputed.values()))
-    return min(max(total, 0.0), float(FM_UE_MAX)), imputed
-
-
-@dataclass(frozen=True)
-class FMItemScores:
-    """The FM-UE items the 3D arm performs, the 0-66 proxy and the NIHSS item-5 estimate.
-
-    Attributes
-    ----------
-    items : tuple of (str, int)
-        :data:`SCORED_ITEMS` and their scores 0/1/2.
-    fractions : tuple of (str, float)
-        Reached fraction behind each movement item (the part-D items: miss in m, extra time in s).
-    scored_points : int
-        Points of the scored items, 0..20.
-    imputed_points : float
-        Points imputed to the other 23 items (:func:`fm_proxy`).
-    fm_proxy : float
-        ``scored_points + imputed_points``, 0..66. A proxy, not an FM-UE assessment.
-    nihss_motor_arm : int
-        NIHSS item-5 estimate, 0..4 (:func:`~low_layer.outcomes.probe_score.nihss_motor_arm`).
-    hold_angle, hold_drift : float
-        Arm elevation over the last second of the hold and its target less it, rad.
-    faults : tuple of (str, str)
-        The isolated movements (A III, A IV) and their first fault (``""``, ``"elbow_flexion"``,
-        ``"abduction"``).
-    coordination : CoordinationScore
-    """
-
-    items: tuple[tuple[str, int], ...]
-    fractions: tuple[tuple[str, float], ...]
-    scored_points: int
-    imputed_points: float
-    fm_proxy: float
-    nihss_motor_arm: int
-    hold_angle: float
-    hold_drift: float
-    faults: tuple[tuple[str, str], ...]
-    coordination: CoordinationScore
-
-    def item(self, name: str) -> int:
-        """The score of one item of :data:`SCORED_ITEMS`."""
-        scores = dict(self.items)
-        if name not in scores:
-            raise FMItemError(f"name: unknown item {name!r}; known: {list(scores)}")
-        return scores[name]
-
-
-def score_fm_items(
-    movements: Mapping[str, MovementTrace],
-    coordination: CoordinationTrace,
-    hold_elevation: ArrayLike,
-    hold_target: float,
-    fs: float,
-) -> FMItemScores:
-    """Score the ten items, the 0-66 proxy and NIHSS item 5 from the probe's traces.
-
-    Parameters
-    ----------
-    movements : mapping of str to MovementTrace
-        One trace per name of :data:`MOVEMENTS`.
-    coordination : CoordinationTrace
-        The part-D block.
-    hold_elevation : array_like, shape (H,)
-        The arm's elevation (angle of the upper arm from hanging) over the NIHSS hold, rad; the
-        last second is scored.
-    hold_target : float
-        Elevation the arm was placed at, rad, > 0.
-    fs : float
-        Sampling rate of ``hold_elevation``, Hz.
-
-    Returns
-    -------
-    FMItemScores
-    """
-    if not isinstance(movements, Mapping):
-        raise FMItemError(f"movements: expected a mapping of movement name to MovementTrace, got {movements!r}")
-    for name in MOVEMENTS:
-        if not isinstance(movements.get(name), MovementTrace):
-            raise FMItemError(f"movements[{name!r}]: expected a MovementTrace, got {movements.get(name)!r}")
-    if isinstance(fs, bool) or not isinstance(fs, int | float) or not (math.isfinite(fs) and fs > 0):
-        raise FMItemError(f"fs: must be a finite number > 0 Hz, got {fs!r}")
-    if isinstance(hold_target, bool) or not isinstance(hold_target, int | float) or not hold_target > 0:
-        raise FMItemError(f"hold_target: must be a number > 0 rad, got {hold_target!r}")
-    hold = _array("hold_elevation", hold_elevation, (None,))
-    last = max(1, round(fs))
-    if hold.size < last:
-        raise FMItemError(f"hold_elevation: {hold.size} samples, need at least one second ({last})")
-
-    def frac(name: str, joint: int) -> float:
-        t = movements[name]
-        return reached_fraction(t.q[:, joint], t.start[joint], t.target[joint])
-
-    fr = {
-        "A.II.flexor.shoulder_abduction": frac("flexor_synergy", ABD),
-        "A.II.flexor.shoulder_external_rotation": frac("flexor_synergy", ROT),
-        "A.II.flexor.elbow_flexion": frac("flexor_synergy", ELBOW),
-        "A.II.extensor.shoulder_adduction_internal_rotation": min(
-            frac("extensor_synergy", ABD), frac("extensor_synergy", ROT)
-        ),
-        "A.II.extensor.elbow_extension": frac("extensor_synergy", ELBOW),
-    }
-    scores = {k: excursion_score(v) for k, v in fr.items()}
-    isolated = {
-        "A.III.shoulder_flexion_0_90": isolated_movement(
-            movements["shoulder_flexion_0_90"], FLEX, ("elbow_flexion", "abduction")
-        ),
-        "A.IV.shoulder_abduction_0_90": isolated_movement(
-            movements["shoulder_abduction_0_90"], ABD, ("elbow_flexion",)
-        ),
-        "A.IV.shoulder_flexion_90_180": isolated_movement(
-            movements["shoulder_flexion_90_180"], FLEX, ("elbow_flexion", "abduction")
-        ),
-    }
-    for k, s in isolated.items():
-        scores[k], fr[k] = s.score, s.fraction
-    coord = coordination_items(coordination)
-    scores["D.dysmetria"], fr["D.dysmetria"] = coord.dysmetria, float(np.median(coord.miss[coordination.aimed]))
-    scores["D.time"], fr["D.time"] = coord.time, coord.extra_time
-    total, imputed = fm_proxy(scores)
-    hold_angle = float(np.mean(hold[-last:]))
-    drift = float(hold_target) - hold_angle
-    movement_fractions = [fr[k] for k in SCORED_ITEMS if k.startswith("A.")]
-    nihss = nihss_motor_arm(drift, hold_angle, float(np.mean(movement_fractions)))
-    return FMItemScores(
-        items=tuple((k, int(scores[k])) for k in SCORED_ITEMS),
-        fractions=tuple((k, float(fr[k])) for k in SCORED_ITEMS),
-        scored_points=int(sum(scores.values())),
-        imputed_points=float(sum(imputed.values())),
-        fm_proxy=total,
-        nihss_motor_arm=nihss,
-        hold_angle=hold_angle,
-        hold_drift=drift,
-        faults=tuple((k, s.fault) for k, s in isolated.items()),
-        coordination=coord,
-    )

@@ -166,7 +166,7 @@ def fugl_meyer_ue(
     score : ProbeScore or Probe3D
         From :func:`low_layer.probe.run_probe` (the planar probe: its five measured items, the rest
         imputed from the composite) or :func:`low_layer.probe3d.run_probe3d` (the 3D arm's probe: its
-        ten scored items, the rest imputed as its ``fm_proxy`` does, :mod:`low_layer.outcomes.fm_items`).
+        ten scored items, the rest imputed as its ``fm_proxy`` does, :mod:`low_layer.outcomes.probe3d_score`).
     rng : numpy.random.Generator, optional
         Source of the rater's error; None for the error-free score.
     sem : float, optional

@@ -1,4 +1,4 @@
-"""FM-UE item scoring of the 3D probe on synthetic traces with known answers (no physics)."""
+"""FM-UE item scoring and the score of the 3D probe on synthetic traces with known answers (no physics)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from low_layer.outcomes.fm_items import (
     DYSMETRIA_NONE_M,
     DYSMETRIA_SLIGHT_M,
     ELBOW_FAULT_DEG,
-    IMPUTED_ITEMS,
     LATE_PHASE,
     MOVEMENTS,
     SCORED_ITEMS,
@@ -21,11 +20,10 @@ from low_layer.outcomes.fm_items import (
     MovementTrace,
     coordination_items,
     excursion_score,
-    fm_proxy,
     isolated_movement,
     reached_fraction,
-    score_fm_items,
 )
+from low_layer.outcomes.probe3d_score import IMPUTED_ITEMS, fm_proxy, score_fm_items
 
 FS = 200.0
 T = 600  # 3 s
