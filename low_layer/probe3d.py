@@ -44,7 +44,8 @@ arm's elevation over the last second. Last, the work area of Sukal et al. (2007)
 (:func:`~low_layer.work_area_test.run_work_area_test`, with its own fresh patient: it does not carry
 the probe's fatigue): their ratio is :attr:`Probe3D.work_area_ratio`.
 
-``python -m low_layer.probe3d`` prints the item scores of the three presets.
+``python -m low_layer.probe3d`` prints the item scores, the item total and the continuous proxy of the
+three presets.
 """
 
 from __future__ import annotations
@@ -139,7 +140,13 @@ class Probe3D:
     Attributes
     ----------
     fm_proxy : float
-        FM-UE proxy, 0..66 (:func:`~low_layer.outcomes.probe3d_score.fm_proxy`).
+        FM-UE proxy, 0..66, continuous in what the patient does: the items' measured quantities
+        mapped to continuous points, the rest imputed
+        (:func:`~low_layer.outcomes.probe3d_score.fm_proxy_points`).
+    item_total : float
+        The item-scored total, 0..66: the integer items, the rest imputed
+        (:func:`~low_layer.outcomes.probe3d_score.fm_proxy`); the FM-UE
+        (:func:`~low_layer.outcomes.fugl_meyer.fugl_meyer_ue`) reads it.
     nihss_motor_arm : int
         NIHSS item-5 estimate, 0..4.
     items : tuple of (str, int)
@@ -159,6 +166,7 @@ class Probe3D:
     """
 
     fm_proxy: float
+    item_total: float
     nihss_motor_arm: int
     items: tuple[tuple[str, int], ...]
     fractions: tuple[tuple[str, float], ...]
@@ -397,6 +405,7 @@ def run_probe3d(patient: str | PatientParams, state: LowLevelState | None = None
     area = run_work_area_test(params, WORK_AREA_LOADS, int(seed))
     return Probe3D(
         fm_proxy=scores.fm_proxy,
+        item_total=scores.item_total,
         nihss_motor_arm=scores.nihss_motor_arm,
         items=scores.items,
         fractions=scores.fractions,
@@ -413,27 +422,33 @@ _LABELS: Final = ("abd", "ext", "elb", "add", "ext", "fl90", "ab90", "fl180", "d
 
 
 def main() -> None:
-    """Print the item scores, the proxy, NIHSS item 5 and the work-area ratio of the presets at seed 0.
+    """Print the item scores, item total, continuous proxy, NIHSS 5 and work-area ratio of the presets at seed 0.
 
     The last column is the planar arm's probe proxy (:func:`low_layer.probe.run_probe`) for comparison.
     """
     groups = "A.II flexor | A.II ext | A.III | A.IV | D"
     print(
-        f"3D probe (arm4), seed 0: FM-UE items 0/1/2 ({groups}), proxy 0-66, NIHSS 5, work area unsupported/supported"
+        f"3D probe (arm4), seed 0: FM-UE items 0/1/2 ({groups}), item total and continuous proxy 0-66, "
+        "NIHSS 5, work area unsupported/supported"
     )
     head = " ".join(f"{x:>5s}" for x in _LABELS)
-    print(f"  {'patient':10s} {head} {'pts':>4s} {'fm_proxy':>8s} {'nihss':>5s} {'area':>6s} {'planar':>6s}")
+    print(
+        f"  {'patient':10s} {head} {'pts':>4s} {'items':>6s} {'fm_proxy':>8s} {'nihss':>5s} {'area':>6s} {'planar':>6s}"
+    )
     probes = {name: run_probe3d(name, seed=0) for name in ("mild", "moderate", "severe")}
     for name, p in probes.items():
         cells = " ".join(f"{s:5d}" for _, s in p.items)
         planar = run_probe(name, seed=0).fm_proxy
         print(
-            f"  {name:10s} {cells} {p.scored_points:4d} {p.fm_proxy:8.1f} {p.nihss_motor_arm:5d} "
+            f"  {name:10s} {cells} {p.scored_points:4d} {p.item_total:6.1f} {p.fm_proxy:8.1f} {p.nihss_motor_arm:5d} "
             f"{p.work_area_ratio:6.3f} {planar:6.1f}"
         )
     print("  what the items read: reached fraction (A), median miss at the face in m and extra time in s (D):")
     for name, p in probes.items():
         print(f"  {name:10s} " + " ".join(f"{v:5.2f}" for _, v in p.fractions))
+    print("  their continuous points 0..2 (the proxy's):")
+    for name, p in probes.items():
+        print(f"  {name:10s} " + " ".join(f"{v:5.2f}" for _, v in p.scores.points))
     print("  first fault of A III / A IV (flexion 0-90, abduction 0-90, flexion 90-180) and blocks not ok:")
     for name, p in probes.items():
         faults = ", ".join(f or "none" for _, f in p.scores.faults)

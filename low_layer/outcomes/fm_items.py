@@ -58,8 +58,33 @@ unaffected side" (the model has no unaffected side; the reference's pace stands 
 (its gap between 5 and 6 s is given to 1); and 0 if any movement never arrives (the task was not
 performed, the manual's 0 "cannot be performed").
 
-The 0-66 proxy built from these items, and the probe's whole score (with NIHSS item 5), are
-:mod:`low_layer.outcomes.probe3d_score`'s.
+**Continuous points.** Each item's measured quantity also maps to 0..2 *points*, a monotone
+piecewise-linear map that equals the item's score wherever it scores 0 or 2 and runs linearly across
+the band where it scores 1 (so the points differ from the score only there, by at most one point;
+the time item also when a movement never arrived, by up to 1.8). They feed the continuous proxy of
+:mod:`low_layer.outcomes.probe3d_score`, which a small change of the patient moves where the items
+do not:
+
+- excursion items, reached fraction ``f`` (:func:`excursion_points`): 0 at ``f <= NONE``, 2 at
+  ``f >= FULL``, linear between (1 at the partial band's midpoint, 47.5 %). A map from 1 at ``NONE``
+  would jump there; this one is continuous and equals the score below ``NONE`` and from ``FULL``;
+- isolated movements (A III, A IV, :func:`isolated_points`) without a fault: the excursion map of the
+  moving joint's fraction. With a fault the item scores 0 ("immediate") or at most 1 ("late"), so
+  the points read how far the moving joint got before the fault, ``p``
+  (``IsolatedScore.fault_progress``): 0 at ``p <= NONE``, 1 from :data:`LATE_PHASE`, linear between.
+  That is continuous across the immediate/late boundary, equals the faulted score at ``p <= NONE``
+  and from ``LATE_PHASE``, and never exceeds the unfaulted value (``p`` is at most the fraction).
+  The one jump left is the item's own: the kept joint crossing its tolerance, where the score jumps
+  as well;
+- dysmetria, median miss ``m`` (:func:`dysmetria_points`): 2 at ``m <= DYSMETRIA_NONE_M``, 0 from
+  ``DYSMETRIA_SLIGHT_M``, linear between;
+- time, extra time ``x`` (:func:`time_points`): 2 at ``x <= TIME_FULL_S``, 0 from ``TIME_NONE_S``,
+  linear between, times the share of the movements that arrived. The item scores 0 if any movement
+  never arrives; the points lose each missing arrival's share instead (0 when none arrives, the
+  item's rule when all do), so one more arrival moves them by at most 0.2 rather than 2.
+
+The 0-66 proxies built from these items and points, and the probe's whole score (with NIHSS item 5),
+are :mod:`low_layer.outcomes.probe3d_score`'s.
 """
 
 from __future__ import annotations
@@ -71,7 +96,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from low_layer.errors import LowLayerError
+from low_layer.errors import LowLayerError, is_number
 
 from .fugl_meyer import FULL, NONE
 
@@ -92,9 +117,13 @@ __all__ = [
     "IsolatedScore",
     "MovementTrace",
     "coordination_items",
+    "dysmetria_points",
+    "excursion_points",
     "excursion_score",
     "isolated_movement",
+    "isolated_points",
     "reached_fraction",
+    "time_points",
 ]
 
 #: Joint indices in ``arm4``'s order.
@@ -257,6 +286,36 @@ def excursion_score(fraction: float) -> int:
     return 2 if fraction >= FULL else (1 if fraction >= NONE else 0)
 
 
+def _number(name: str, value: object, lo: float, hi: float) -> float:
+    """``value`` as a float, or an :class:`FMItemError` naming ``name`` unless a finite real number in [lo, hi]."""
+    if not is_number(value) or not (math.isfinite(value) and lo <= value <= hi):
+        raise FMItemError(f"{name}: expected a finite number in [{lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+def _ramp(x: float, zero: float, two: float) -> float:
+    """0 at ``x`` on ``zero``'s side, 2 at ``two``'s side, linear between (either order of the two)."""
+    return 2.0 * min(max((x - zero) / (two - zero), 0.0), 1.0)
+
+
+def excursion_points(fraction: float) -> float:
+    """Continuous points of a reached fraction: 0 at or below ``NONE``, 2 from ``FULL``, linear between.
+
+    Equals :func:`excursion_score` wherever that is 0 or 2; the module docstring says why.
+
+    Parameters
+    ----------
+    fraction : float
+        Reached fraction, in [0, 1].
+
+    Returns
+    -------
+    float
+        Points, 0..2.
+    """
+    return _ramp(_number("fraction", fraction, 0.0, 1.0), NONE, FULL)
+
+
 @dataclass(frozen=True)
 class IsolatedScore:
     """An isolated movement's score (A III, A IV).
@@ -322,6 +381,34 @@ def isolated_movement(trace: MovementTrace, joint: int, kept: tuple[str, ...]) -
     return IsolatedScore(0 if at < LATE_PHASE else min(score, 1), fraction, which, at)
 
 
+def isolated_points(score: IsolatedScore) -> float:
+    """Continuous points of an isolated movement (A III, A IV), respecting its fault.
+
+    Without a fault the excursion map of the moving joint's fraction (:func:`excursion_points`);
+    with one, 0 at a fault progress at or below ``NONE``, 1 from :data:`LATE_PHASE` (the most a
+    faulted item scores), linear between (module docstring).
+
+    Parameters
+    ----------
+    score : IsolatedScore
+        From :func:`isolated_movement`.
+
+    Returns
+    -------
+    float
+        Points, 0..2 (0..1 with a fault).
+    """
+    if not isinstance(score, IsolatedScore):
+        raise FMItemError(f"score: expected an IsolatedScore, got {type(score).__name__}")
+    fraction = _number("score.fraction", score.fraction, 0.0, 1.0)
+    if score.fault == "":
+        return excursion_points(fraction)
+    if score.fault not in _FAULTS:
+        raise FMItemError(f"score.fault: expected '' or one of {sorted(_FAULTS)}, got {score.fault!r}")
+    progress = _number("score.fault_progress", score.fault_progress, 0.0, fraction)
+    return 0.5 * _ramp(progress, NONE, LATE_PHASE)
+
+
 @dataclass(frozen=True)
 class CoordinationScore:
     """Part D's two scored items.
@@ -372,3 +459,46 @@ def coordination_items(trace: CoordinationTrace) -> CoordinationScore:
     dysmetria = 2 if median_miss <= DYSMETRIA_NONE_M else (1 if median_miss <= DYSMETRIA_SLIGHT_M else 0)
     time = 0 if not all(arrived) else (2 if extra < TIME_FULL_S else (1 if extra < TIME_NONE_S else 0))
     return CoordinationScore(dysmetria, time, np.array(miss), np.array(lag), np.array(arrived), extra)
+
+
+def dysmetria_points(median_miss: float) -> float:
+    """Continuous points of dysmetria from the median miss at the face.
+
+    2 at a miss up to :data:`DYSMETRIA_NONE_M`, 0 from :data:`DYSMETRIA_SLIGHT_M`, linear between.
+
+    Parameters
+    ----------
+    median_miss : float
+        Median closest approach to the face, m, >= 0.
+
+    Returns
+    -------
+    float
+        Points, 0..2.
+    """
+    miss = _number("median_miss", median_miss, 0.0, math.inf)
+    return _ramp(miss, DYSMETRIA_SLIGHT_M, DYSMETRIA_NONE_M)
+
+
+def time_points(extra_time: float, arrived: float = 1.0) -> float:
+    """Continuous points of part D's time from the extra time and the movements that arrived.
+
+    2 up to :data:`TIME_FULL_S` of extra time, 0 from :data:`TIME_NONE_S`, linear between, times the
+    share of the movements that arrived.
+
+    Parameters
+    ----------
+    extra_time : float
+        Summed lag, s, >= 0.
+    arrived : float
+        Share of the movements that arrived at their target, in [0, 1] (the item scores 0 below 1;
+        the points lose that share instead, module docstring).
+
+    Returns
+    -------
+    float
+        Points, 0..2.
+    """
+    extra = _number("extra_time", extra_time, 0.0, math.inf)
+    share = _number("arrived", arrived, 0.0, 1.0)
+    return share * _ramp(extra, TIME_NONE_S, TIME_FULL_S)

@@ -138,7 +138,8 @@ class FuglMeyerUE:
     measured : int
         Their points, 0..10.
     ability : float
-        The probe's composite over 66 (``fm_proxy / 66``) in [0, 1], the imputation's person measure.
+        The probe's composite over 66 (``fm_proxy / 66``; the 3D probe: ``item_total / 66``) in [0, 1],
+        the imputation's person measure.
     imputed : float
         Points of the 28 items the model cannot perform, ``ability * 56``.
     true_score : float
@@ -166,7 +167,8 @@ def fugl_meyer_ue(
     score : ProbeScore or Probe3D
         From :func:`low_layer.probe.run_probe` (the planar probe: its five measured items, the rest
         imputed from the composite) or :func:`low_layer.probe3d.run_probe3d` (the 3D arm's probe: its
-        ten scored items, the rest imputed as its ``fm_proxy`` does, :mod:`low_layer.outcomes.probe3d_score`).
+        ten scored items, the rest imputed as its ``item_total`` does, :mod:`low_layer.outcomes.probe3d_score`;
+        its continuous ``fm_proxy`` is not read).
     rng : numpy.random.Generator, optional
         Source of the rater's error; None for the error-free score.
     sem : float, optional
@@ -179,9 +181,10 @@ def fugl_meyer_ue(
     three_d = hasattr(score, "scored_points") and not isinstance(score, ProbeScore)  # low_layer.probe3d.Probe3D
     if not (three_d or isinstance(score, ProbeScore)):
         raise FuglMeyerError(f"score: expected a ProbeScore or a Probe3D, got {type(score).__name__}")
-    proxy = float(score.fm_proxy)
+    field = "item_total" if three_d else "fm_proxy"  # the 3D probe's item-scored total, not its continuous proxy
+    proxy = float(getattr(score, field))
     if not (math.isfinite(proxy) and 0.0 <= proxy <= FM_UE_MAX):
-        raise FuglMeyerError(f"score.fm_proxy: expected a number in [0, 66], got {proxy!r}")
+        raise FuglMeyerError(f"score.{field}: expected a number in [0, 66], got {proxy!r}")
     ability = proxy / FM_UE_MAX
     if three_d:  # the 3D probe's own items
         items = {str(k): int(v) for k, v in getattr(score, "items")}  # noqa: B009 (a Probe3D, typed ProbeScore here)

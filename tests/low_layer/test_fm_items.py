@@ -1,4 +1,4 @@
-"""FM-UE item scoring and the score of the 3D probe on synthetic traces with known answers (no physics)."""
+"""FM-UE items, their continuous points and the 3D probe's score on synthetic traces with known answers (no physics)."""
 
 from __future__ import annotations
 
@@ -15,15 +15,23 @@ from low_layer.outcomes.fm_items import (
     LATE_PHASE,
     MOVEMENTS,
     SCORED_ITEMS,
+    TIME_FULL_S,
+    TIME_NONE_S,
     CoordinationTrace,
     FMItemError,
+    IsolatedScore,
     MovementTrace,
     coordination_items,
+    dysmetria_points,
+    excursion_points,
     excursion_score,
     isolated_movement,
+    isolated_points,
     reached_fraction,
+    time_points,
 )
-from low_layer.outcomes.probe3d_score import IMPUTED_ITEMS, fm_proxy, score_fm_items
+from low_layer.outcomes.fugl_meyer import FULL, NONE
+from low_layer.outcomes.probe3d_score import IMPUTED_ITEMS, fm_proxy, fm_proxy_points, score_fm_items
 
 FS = 200.0
 T = 600  # 3 s
@@ -53,6 +61,39 @@ def test_excursion_score_thresholds():
     assert [excursion_score(x) for x in (0.0, 0.04, 0.05, 0.5, 0.89, 0.9, 1.0)] == [0, 0, 1, 1, 1, 2, 2]
 
 
+def test_excursion_points_meet_the_score_at_the_thresholds_and_are_monotone_and_continuous():
+    f = np.linspace(0.0, 1.0, 2001)
+    points = np.array([excursion_points(float(x)) for x in f])
+    scores = np.array([excursion_score(float(x)) for x in f])
+    ends = scores != 1
+    np.testing.assert_array_equal(points[ends], scores[ends])  # 0 and 2 wherever the item scores 0 and 2
+    assert f[ends & (f > 0.5)].min() == pytest.approx(FULL) and f[ends & (f < 0.5)].max() < NONE
+    assert np.all(np.abs(points - scores) <= 1.0)  # inside the partial band: within one point of its 1
+    slope = 2.0 / (FULL - NONE)
+    assert np.all(np.diff(points) >= 0.0) and np.abs(np.diff(points)).max() <= slope * (f[1] - f[0]) + 1e-12
+    assert excursion_points(NONE) == 0.0 and excursion_points(FULL) == 2.0
+    assert excursion_points((NONE + FULL) / 2) == pytest.approx(1.0)
+
+
+def test_part_d_points_meet_the_scores_at_the_thresholds_and_fall_with_the_error():
+    miss = np.linspace(0.0, 0.08, 801)
+    d = np.array([dysmetria_points(float(m)) for m in miss])
+    assert np.all(np.diff(d) <= 0.0) and np.abs(np.diff(d)).max() < 0.01
+    assert np.all(d[miss <= DYSMETRIA_NONE_M] == 2.0) and np.all(d[miss >= DYSMETRIA_SLIGHT_M] == 0.0)
+    extra = np.linspace(0.0, 8.0, 801)
+    t = np.array([time_points(float(x)) for x in extra])
+    assert np.all(np.diff(t) <= 0.0) and np.abs(np.diff(t)).max() < 0.01
+    assert np.all(t[extra <= TIME_FULL_S] == 2.0) and np.all(t[extra >= TIME_NONE_S] == 0.0)
+    assert time_points(4.0) == pytest.approx(1.0)
+    # a movement that never arrives takes its share (the item: 0 outright)
+    assert time_points(1.0, arrived=0.9) == pytest.approx(1.8) and time_points(1.0, arrived=0.0) == 0.0
+    # on the synthetic traces: exact reaches score 2 and 2; never arriving, 0 and 0
+    exact, never = coordination_items(coordination()), coordination_items(coordination(arrive=False))
+    assert dysmetria_points(float(np.median(exact.miss[::2]))) == 2.0 and time_points(exact.extra_time) == 2.0
+    assert dysmetria_points(float(np.median(never.miss[::2]))) == 0.0
+    assert time_points(never.extra_time, float(np.mean(never.arrived))) < 2.0 * 0.5
+
+
 def abduction(elbow_flex_at: float | None, share: float = 1.0) -> MovementTrace:
     """Abduction 0 -> 1.3 rad with the elbow flexing by 40 deg when abduction reaches ``elbow_flex_at``."""
     target = np.array([0.0, 1.3, 0.0, 0.17])
@@ -79,6 +120,25 @@ def test_elbow_flexion_during_abduction_lowers_the_out_of_synergy_item():
     q = abduction(None).q.copy()
     q[:, 3] += math.radians(ELBOW_FAULT_DEG - 1.0)
     assert isolated_movement(MovementTrace(q, SIDE, abduction(None).target), 1, ("elbow_flexion",)).score == 2
+
+
+def test_faulted_points_read_the_progress_before_the_fault_within_the_faulted_score():
+    early = isolated_movement(abduction(0.2), 1, ("elbow_flexion",))
+    late = isolated_movement(abduction(0.8), 1, ("elbow_flexion",))
+    clean = isolated_movement(abduction(None), 1, ("elbow_flexion",))
+    assert isolated_points(clean) == excursion_points(clean.fraction) == 2.0
+    assert isolated_points(late) == late.score == 1.0
+    assert isolated_points(early) == pytest.approx((early.fault_progress - NONE) / (LATE_PHASE - NONE))
+    assert 0.0 < isolated_points(early) < 1.0
+    # continuous across the immediate/late boundary, where the score steps from 0 to 1
+    below, above = (IsolatedScore(0, 1.0, "elbow_flexion", LATE_PHASE + e) for e in (-1e-6, 1e-6))
+    assert isolated_points(above) - isolated_points(below) < 1e-4
+    # monotone in the progress, equal to the score outside (NONE, LATE_PHASE), never above the unfaulted value
+    for fraction in (0.3, 0.6, 0.95, 1.0):
+        progress = np.linspace(0.0, fraction, 101)
+        pts = np.array([isolated_points(IsolatedScore(0, fraction, "abduction", float(p))) for p in progress])
+        assert np.all(np.diff(pts) >= 0.0) and np.all(pts <= excursion_points(fraction))
+        assert np.all(pts[progress <= NONE] == 0.0) and np.all(pts[progress >= LATE_PHASE] == 1.0)
 
 
 def test_abduction_during_shoulder_flexion_is_a_fault():
@@ -144,6 +204,23 @@ def test_fm_proxy_imputation():
     assert total == pytest.approx(19 + 42 * 15 / 16 + 2)
 
 
+def test_fm_proxy_points_is_fm_proxy_on_integer_points_and_continuous_between():
+    rng = np.random.default_rng(22)
+    for row in rng.integers(0, 3, size=(400, len(SCORED_ITEMS))):
+        items = {k: int(v) for k, v in zip(SCORED_ITEMS, row, strict=True)}
+        assert fm_proxy_points(items) == fm_proxy(items)
+        assert fm_proxy_points({k: float(v) for k, v in items.items()}) == fm_proxy(items)
+    # the A V gate rises continuously: all 2 but A IV abduction at 2 - eps is eps-close to 66
+    below = fm_proxy_points(all_items(2) | {"A.IV.shoulder_abduction_0_90": 2.0 - 1e-6})[0]
+    assert 66.0 - below < 1e-4 and fm_proxy(all_items(2) | {"A.IV.shoulder_abduction_0_90": 1})[0] < 64.0
+    # raising any one item's points never lowers the total
+    for row in rng.uniform(0.0, 2.0, size=(200, len(SCORED_ITEMS))):
+        points = dict(zip(SCORED_ITEMS, row.tolist(), strict=True))
+        k = SCORED_ITEMS[int(rng.integers(len(SCORED_ITEMS)))]
+        more = points | {k: min(points[k] + 0.1, 2.0)}
+        assert fm_proxy_points(more)[0] >= fm_proxy_points(points)[0]
+
+
 def synthetic_movements(share=1.0) -> dict[str, MovementTrace]:
     ear = np.array([0.0, 1.3, -0.95, 1.99])
     knee = np.array([0.5, -0.42, 0.95, 0.17])
@@ -162,13 +239,28 @@ def test_score_fm_items_full_and_no_movement():
     hold = np.full(400, math.pi / 2)
     full = score_fm_items(synthetic_movements(1.0), coordination(), hold, math.pi / 2, FS)
     assert full.items == tuple((k, 2) for k in SCORED_ITEMS)
-    assert full.fm_proxy == 66.0 and full.scored_points == 20 and full.nihss_motor_arm == 0
+    assert full.fm_proxy == full.item_total == 66.0 and full.scored_points == 20 and full.nihss_motor_arm == 0
+    assert full.points == tuple((k, 2.0) for k in SCORED_ITEMS)
     assert full.item("A.IV.shoulder_abduction_0_90") == 2 and dict(full.faults)["A.IV.shoulder_abduction_0_90"] == ""
     fallen = np.full(400, 0.1)
     none = score_fm_items(synthetic_movements(0.0), coordination(arrive=False), fallen, math.pi / 2, FS)
-    assert none.fm_proxy == 0.0 and none.scored_points == 0
+    assert none.item_total == 0.0 and none.scored_points == 0
+    # the hand gets back to the knee (half the movements arrive, 4.5 s late in all): only time and tremor keep points
+    assert dict(none.points) == dict.fromkeys(SCORED_ITEMS, 0.0) | {"D.time": time_points(4.5, 0.5)}
+    assert none.fm_proxy == pytest.approx(time_points(4.5, 0.5) * (1 + 2 / 4)) and 0.0 < none.fm_proxy < 1.0
     assert none.nihss_motor_arm == 4  # no movement at all
     assert set(MOVEMENTS) == set(synthetic_movements())
+
+
+def test_score_fm_items_half_way_keeps_the_items_and_grades_the_proxy():
+    """Every movement half way: each item 1 (the item total 10 + 44 / 2), the points those of a 50 % excursion."""
+    half = score_fm_items(synthetic_movements(0.5), coordination(), np.full(400, math.pi / 2), math.pi / 2, FS)
+    points = dict(half.points)
+    for k in SCORED_ITEMS[:8]:
+        assert half.item(k) == 1 and points[k] == pytest.approx(excursion_points(0.5))
+    assert half.item_total == pytest.approx(fm_proxy(dict(half.items))[0]) and half.scored_points == 12
+    assert half.fm_proxy == pytest.approx(fm_proxy_points(points)[0])
+    assert half.fm_proxy != half.item_total and 0.0 < half.fm_proxy < 66.0
 
 
 def test_bad_input_names_the_argument():
@@ -188,6 +280,33 @@ def test_bad_input_names_the_argument():
         fm_proxy({})
     with pytest.raises(FMItemError, match=r"items\['D.time'\]: expected 0, 1 or 2, got 3"):
         fm_proxy(all_items(2) | {"D.time": 3})
+    for bad in (math.nan, 2.5, -0.1, "1", True, None):
+        with pytest.raises(FMItemError, match=r"points\['D.time'\]: expected a number in \[0, 2\]"):
+            fm_proxy_points(all_items(2) | {"D.time": bad})
+    with pytest.raises(FMItemError, match="points: missing 'A.II.flexor.shoulder_abduction'"):
+        fm_proxy_points({})
+    with pytest.raises(FMItemError, match="points: unknown item 'E.x'"):
+        fm_proxy_points(all_items(2) | {"E.x": 1.0})
+    with pytest.raises(FMItemError, match="points: expected a mapping"):
+        fm_proxy_points([2.0] * 10)
+    for bad in (math.nan, 1.2, "0.5", False):
+        with pytest.raises(FMItemError, match=r"fraction: expected a finite number in \[0, 1\]"):
+            excursion_points(bad)
+    with pytest.raises(FMItemError, match=r"median_miss: expected a finite number in \[0, inf\]"):
+        dysmetria_points(-0.01)
+    for bad in (math.nan, math.inf, "2"):
+        with pytest.raises(FMItemError, match="extra_time: expected a finite number"):
+            time_points(bad)
+    with pytest.raises(FMItemError, match=r"arrived: expected a finite number in \[0, 1\]"):
+        time_points(1.0, arrived=1.5)
+    with pytest.raises(FMItemError, match="score: expected an IsolatedScore"):
+        isolated_points(0.5)
+    with pytest.raises(FMItemError, match="score.fault: expected ''"):
+        isolated_points(IsolatedScore(0, 0.5, "wrist", 0.2))
+    with pytest.raises(FMItemError, match=r"score.fault_progress: expected a finite number in \[0, 0.5\]"):
+        isolated_points(IsolatedScore(0, 0.5, "abduction", 0.7))
+    with pytest.raises(FMItemError, match="score.fault_progress: expected a finite number"):
+        isolated_points(IsolatedScore(0, 0.5, "abduction", math.nan))
     with pytest.raises(FMItemError, match="starts: expected increasing"):
         CoordinationTrace(np.zeros((10, 3)), np.zeros((2, 3)), np.array([5, 2]), np.array([True, False]), 0.6, FS)
     with pytest.raises(FMItemError, match="aimed: expected 2 booleans"):

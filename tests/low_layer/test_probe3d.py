@@ -13,7 +13,9 @@ from low_layer.arm import ArmExo
 from low_layer.ik import TARGET_MARGIN
 from low_layer.model import arm_spec
 from low_layer.outcomes.fm_items import MOVEMENTS, SCORED_ITEMS
-from low_layer.patient import PatientState
+from low_layer.outcomes.fugl_meyer import fugl_meyer_ue
+from low_layer.outcomes.probe3d_score import fm_proxy, fm_proxy_points
+from low_layer.patient import PATIENTS, PatientState
 from low_layer.physics import block_physics
 from low_layer.probe3d import (
     Probe3DError,
@@ -49,6 +51,11 @@ def test_fm_proxy_separates_mild_moderate_severe(probes):
     for p in probes.values():
         assert [k for k, _ in p.items] == list(SCORED_ITEMS) and all(s in (0, 1, 2) for _, s in p.items)
         assert p.fm_proxy == p.scores.fm_proxy and p.nihss_motor_arm == p.scores.nihss_motor_arm
+        assert p.item_total == p.scores.item_total == fm_proxy(dict(p.items))[0]
+        assert p.fm_proxy == fm_proxy_points(dict(p.scores.points))[0]
+        # the FM-UE stays item-scored: it reads the item total, not the continuous proxy
+        fm = fugl_meyer_ue(p)
+        assert fm.true_score == p.item_total and fm.measured == p.scored_points and fm.items == p.items
         assert 0.0 < p.work_area_ratio <= 1.5 and len(p.work_areas) == 2
 
 
@@ -58,6 +65,20 @@ def test_the_synergy_flexes_the_elbow_of_impaired_arms_during_abduction(probes):
     assert faults["mild"] == ""
     assert faults["moderate"] == faults["severe"] == "elbow_flexion"
     assert probes["mild"].item("A.IV.shoulder_abduction_0_90") > probes["moderate"].item("A.IV.shoulder_abduction_0_90")
+
+
+def test_the_proxy_sees_a_small_strength_gain_the_item_total_does_not(probes):
+    """Severe at seed 0, strength 0.10 -> 0.11 (a course's gain): the same items, a higher continuous proxy."""
+    base = probes["severe"]
+    stronger = run_probe3d(dataclasses.replace(PATIENTS["severe"], strength=(0.11, 0.11)), seed=0)
+    assert stronger.items == base.items and stronger.item_total == base.item_total
+    assert fugl_meyer_ue(stronger).true_score == fugl_meyer_ue(base).true_score
+    assert stronger.fm_proxy > base.fm_proxy + 1.0
+    # and the points that moved are items inside their partial band (or part D), none past its score + 1
+    for (k, before), (_, after) in zip(base.scores.points, stronger.scores.points, strict=True):
+        assert abs(after - stronger.item(k)) <= (1.8 if k == "D.time" else 1.0), k
+        if before != after:
+            assert base.item(k) == 1 or k.startswith("D.") or dict(base.scores.faults).get(k), k
 
 
 def test_probe_is_seeded(probes):
@@ -124,4 +145,4 @@ def test_main_prints_the_table(probes, capsys):
     out = capsys.readouterr().out
     for name in PRESETS:
         row = next(line for line in out.splitlines() if line.strip().startswith(name))
-        assert f"{probes[name].fm_proxy:8.1f}" in row
+        assert f"{probes[name].item_total:6.1f} {probes[name].fm_proxy:8.1f}" in row
