@@ -26,10 +26,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import mujoco
 
@@ -152,13 +154,13 @@ def _trial(patients: int, duration: float) -> None:
     c0 = time.process_time()
     one = [run_course(t) for t in tasks]
     c1 = time.process_time()
-    group = run_course_group(tasks)["courses"]
+    group = run_course_group(tasks).courses
     c2 = time.process_time()
-    timing = ("timing", "seconds", "cpu_seconds")
-    same = all(
-        {k: v for k, v in a.items() if k not in timing} == {k: v for k, v in b.items() if k not in timing}
-        for a, b in zip(one, group, strict=True)
-    )
+
+    def untimed(c: Any) -> Any:
+        return dataclasses.replace(c, timing={}, seconds=0.0, cpu_seconds=0.0)
+
+    same = all(untimed(a) == untimed(b) for a, b in zip(one, group, strict=True))
     print(
         f"trial: {len(tasks)} courses x 1 session x {cfg.blocks} blocks of {duration:g} s (probes and rests "
         f"included): CPU one by one {c1 - c0:.1f} s, one lockstep group {c2 - c1:.1f} s, ratio "

@@ -30,26 +30,27 @@ from typing import Any
 
 from sims.trial.config import TrialConfig
 from sims.trial.course import run_course_group
+from sims.trial.results import CourseResult
 from sims.trial.runner import make_tasks
 from sims.trial.stats import paired_difference
 
 AAN, TRANSPARENT = "fixed:assist_as_needed,active", "fixed:transparent,active"
 
 
-def run_value(config: TrialConfig, error_scale: float, batch: int) -> dict[str, list[dict[str, Any]]]:
+def run_value(config: TrialConfig, error_scale: float, batch: int) -> dict[str, list[CourseResult]]:
     """The courses of both policies with every patient's ``error_scale`` set to ``error_scale``."""
     payloads = [
         dataclasses.replace(t.payload, recovery=t.payload.recovery.replace(error_scale=error_scale))
         for t in make_tasks(config)
     ]
-    courses: list[dict[str, Any]] = []
+    courses: list[CourseResult] = []
     for i in range(0, len(payloads), batch):
-        courses += run_course_group(payloads[i : i + batch])["courses"]
-    by: dict[str, list[dict[str, Any]]] = {p: [] for p in config.policies}
+        courses += run_course_group(payloads[i : i + batch]).courses
+    by: dict[str, list[CourseResult]] = {p: [] for p in config.policies}
     for p, c in zip(payloads, courses, strict=True):
         by[p.policy_name].append(c)
     for name in by:
-        by[name].sort(key=lambda c: c["index"])
+        by[name].sort(key=lambda c: c.index)
     return by
 
 
@@ -81,10 +82,10 @@ def main() -> None:
         t0 = time.perf_counter()
         by = run_value(config, value, args.batch)
         a, b = by[AAN], by[TRANSPARENT]
-        fm = paired_difference("aan", [c["fm_ue_change"] for c in a], "tr", [c["fm_ue_change"] for c in b])
-        true = [[c["post"]["fm_ue_true"] - c["baseline"]["fm_ue_true"] for c in arm] for arm in (a, b)]
+        fm = paired_difference("aan", [c.fm_ue_change for c in a], "tr", [c.fm_ue_change for c in b])
+        true = [[c.post.fm_ue_true - c.baseline.fm_ue_true for c in arm] for arm in (a, b)]
         fm_true = paired_difference("aan", true[0], "tr", true[1])
-        proxy = paired_difference("aan", [c["endpoint"] for c in a], "tr", [c["endpoint"] for c in b])
+        proxy = paired_difference("aan", [c.endpoint for c in a], "tr", [c.endpoint for c in b])
         print(f"| {value:g} | {_fmt(fm)} | {_fmt(fm_true)} | {_fmt(proxy)} | {time.perf_counter() - t0:.0f} |")
 
 

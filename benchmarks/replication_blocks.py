@@ -53,10 +53,10 @@ def main() -> None:
             result = run_replication(config, Path(tmp) / f"b{b}", ex, progress=False, plots=False)
             per: dict[tuple[str, float], list[float]] = {}
             for arm in arms:
-                for c in sorted(result.courses[protocol.name][arm], key=lambda c: c["slot"]):
-                    for a in c["assessments"]:
-                        key = (arm, a["week"])
-                        per.setdefault(key, []).append(a["fm_ue_true"] - c["baseline"]["fm_ue_true"])
+                for c in sorted(result.courses[protocol.name][arm], key=lambda c: c.slot):
+                    for a in c.assessments:
+                        key = (arm, a.week)
+                        per.setdefault(key, []).append(a.fm_ue_true - c.baseline.fm_ue_true)
             changes[b] = per
             print(f"blocks {b}: {len(result.outcomes)} patients in {time.perf_counter() - t0:.0f} s")
     ref = max(args.blocks)

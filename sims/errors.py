@@ -11,8 +11,16 @@ other exception is a bug and is reported as one.
 
 from __future__ import annotations
 
-__all__ = ["SimsError"]
+__all__ = ["ResultFormatError", "SimsError"]
 
 
 class SimsError(ValueError):
     """Bad input to the simulations or the command line; the message is one line naming the option or file."""
+
+
+class ResultFormatError(SimsError):
+    """A stored result is not the shape its type expects; the message names the key's path.
+
+    Raised by the ``from_json`` of the typed results (:mod:`sims.trial.results`); the study runtime's
+    :meth:`~sims.runtime.store.ResultStore.load` turns it into a ``StateError`` naming the file.
+    """

@@ -23,12 +23,14 @@ From the bottom:
    alternative) and its trial policies;
 8. ``trial``: virtual trials of policies (the clinical ones among them);
 9. ``campaign`` (explore, learn, evaluate, and trials of what it learned), ``replication`` (virtual
-   replications of published trials), ``sensitivity`` (global sensitivity of a trial question);
-10. ``cli`` (the ``camdp`` command line), the scripts ``make_default_spec`` and ``readme_figures``, and
+   replications of published trials);
+10. ``sensitivity`` (global sensitivity of a trial question, on the trial's cohort or on a
+    replication protocol's population and calendar);
+11. ``cli`` (the ``camdp`` command line), the scripts ``make_default_spec`` and ``readme_figures``, and
     the package's ``__init__`` (its lazy PettingZoo attribute).
 
-A new study is a package on floor 9 (or a new floor above the studies it runs) using ``runtime``; a new
-design is a module of ``designs`` with one entry in its table.
+A new study is a package on floor 9 (or on a new floor above the studies it runs, as ``sensitivity``
+is) using ``runtime``; a new design is a module of ``designs`` with one entry in its table.
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ LAYERS: Final[tuple[tuple[str, ...], ...]] = (
     ("exploration", "paper"),
     ("clinical",),
     ("trial",),
-    ("campaign", "replication", "sensitivity"),
+    ("campaign", "replication"),
+    ("sensitivity",),
     ("cli", "make_default_spec", "readme_figures", "__init__"),
 )
 

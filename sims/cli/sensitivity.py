@@ -6,6 +6,8 @@ Example::
         --sessions 2 --blocks 4 --method morris --budget 4 --out runs/sens --workers 2   # (one line)
     camdp sensitivity ... --method sobol --budget 16 --parameters session_gain error_scale slacking_rate
     camdp sensitivity ... --out runs/sens --resume        # after an interruption
+    camdp sensitivity --policies fixed:assist_as_needed,active fixed:transparent,active --protocol lo2010
+        --patients 8 --method morris --budget 4 --out runs/sens_lo2010   # on Lo 2010's patients and calendar
 
 The question: the mean over a small virtual cohort of the change of the error-free FM-UE (post-course
 probe minus baseline) under policy A minus policy B, each course run by the trial's machinery
@@ -17,7 +19,10 @@ random numbers: every parameter sample meets the same patients (the same body, t
 every recovery parameter) with the same block and probe noise. ``--budget`` is SALib's N: Morris
 trajectories (``N (D + 1)`` parameter samples) or Sobol' base points, a power of 2 (``N (D + 2)``
 samples); each sample costs ``2 x --patients`` courses. Every course is one task of the study runtime:
-one study per ``--out``, ``--resume`` continues it and gives the same output. Writes
+one study per ``--out``, ``--resume`` continues it and gives the same output. With ``--protocol``
+(instead of ``--sessions``) the patients are screened to a replication protocol's inclusion and both
+policies follow one of its arms' calendar and dose; the answer is the change to its last assessment
+week (:mod:`sims.sensitivity.config`). Writes
 ``sensitivity.json`` (the question, the space, the indices with 95 % bootstrap intervals, ``n_runs``)
 and ``sensitivity.png``.
 """
@@ -38,6 +43,8 @@ from sims.cli.options import (
     say_if_compiling,
     seed,
 )
+from sims.replication.protocol import shipped_protocols
+from sims.replication.runner import ReplicationConfig
 from sims.runtime.executors import make_executor
 from sims.sensitivity.config import METHODS, SUBGROUPS, SensitivityConfig, SensitivityError
 from sims.sensitivity.runner import run_sensitivity
@@ -53,8 +60,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--subgroup", choices=SUBGROUPS, default=None,
                         help="every patient of one severity preset (default: the three in turn)")  # fmt: skip
     parser.add_argument("--patients", type=count(2), default=SensitivityConfig.patients, help="cohort size (>= 2)")
-    parser.add_argument("--sessions", type=positive_int, required=True, help="therapy sessions per course")
-    parser.add_argument("--blocks", type=positive_int, required=True, help="blocks per session")
+    parser.add_argument("--sessions", type=positive_int, default=None,
+                        help="therapy sessions per course (not with --protocol)")  # fmt: skip
+    parser.add_argument("--blocks", type=positive_int, default=None,
+                        help="blocks per session (with --protocol: the simulated blocks each session is split "
+                             f"into, default {ReplicationConfig.blocks})")  # fmt: skip
+    shipped = ", ".join(p.stem for p in shipped_protocols())
+    parser.add_argument("--protocol", default=None, metavar="FILE",
+                        help="ask the question on a replication protocol's population and calendar (a TOML "
+                             f"file or a shipped name: {shipped})")  # fmt: skip
+    parser.add_argument("--protocol-arm", default=None, metavar="ARM",
+                        help="with --protocol: the arm whose schedule both policies follow (default: the first "
+                             "arm with therapy sessions)")  # fmt: skip
     parser.add_argument("--block-duration", type=block_duration, default=SensitivityConfig.block_duration,
                         metavar="SECONDS", help="simulated seconds per block")  # fmt: skip
     parser.add_argument("--method", choices=METHODS, required=True, help="morris (screening) or sobol")
@@ -117,19 +134,30 @@ def run(args: argparse.Namespace) -> int:
         print(f"camdp sensitivity: the screen kept {len(parameters)}: {' '.join(parameters)}", file=sys.stderr)
     elif args.screened_top is not None:
         raise SensitivityError("--screened-top: only with --screened")
+    if args.protocol is not None:
+        if args.sessions is not None:
+            raise SensitivityError("--sessions: not with --protocol (the protocol's arm sets the sessions)")
+        sessions, blocks = SensitivityConfig.sessions, ReplicationConfig.blocks if args.blocks is None else args.blocks
+    else:
+        missing = [o for o, v in (("--sessions", args.sessions), ("--blocks", args.blocks)) if v is None]
+        if missing:
+            raise SensitivityError(f"{', '.join(missing)}: required (or --protocol FILE)")
+        sessions, blocks = args.sessions, args.blocks
     config = SensitivityConfig(
         policies=tuple(args.policies),
         method=args.method,
         budget=args.budget,
         patients=args.patients,
-        sessions=args.sessions,
-        blocks=args.blocks,
+        sessions=sessions,
+        blocks=blocks,
         block_duration=args.block_duration,
         subgroup=args.subgroup,
         parameters=parameters,
         seed=args.seed,
         levels=args.levels,
         resamples=args.resamples,
+        protocol=args.protocol,
+        protocol_arm=args.protocol_arm,
     )
 
     def event(msg: str) -> None:

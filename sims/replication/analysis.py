@@ -32,6 +32,7 @@ import numpy as np
 from scipy.stats import t as student_t
 
 from sims.replication.protocol import Protocol, Published
+from sims.replication.results import PatientCourse
 from sims.trial.ancova import ancova
 
 __all__ = ["Z95", "arm_scores", "compare_row"]
@@ -40,14 +41,14 @@ __all__ = ["Z95", "arm_scores", "compare_row"]
 Z95: Final = 1.959963984540054
 
 
-def arm_scores(courses: Sequence[Mapping[str, Any]], week: float) -> tuple[np.ndarray, np.ndarray]:
+def arm_scores(courses: Sequence[PatientCourse], week: float) -> tuple[np.ndarray, np.ndarray]:
     """Rated FM-UE at baseline and at ``week`` of every patient assessed then, shape ``(n,)`` each."""
     base, follow = [], []
     for c in courses:
-        for a in c["assessments"]:
-            if math.isclose(float(a["week"]), float(week)):
-                base.append(float(c["fm_ue_baseline"]))
-                follow.append(float(a["fm_ue"]))
+        a = c.at_week(week)
+        if a is not None:
+            base.append(float(c.fm_ue_baseline))
+            follow.append(float(a.fm_ue))
     return np.asarray(base, dtype=np.float64), np.asarray(follow, dtype=np.float64)
 
 
@@ -68,16 +69,14 @@ def _j(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def compare_row(
-    row: Published, protocol: Protocol, courses: Mapping[str, Sequence[Mapping[str, Any]]]
-) -> dict[str, Any]:
+def compare_row(row: Published, protocol: Protocol, courses: Mapping[str, Sequence[PatientCourse]]) -> dict[str, Any]:
     """The simulated estimate of one published row, its interval at the published n, and agreement.
 
     Parameters
     ----------
     row : Published
     protocol : Protocol
-    courses : mapping of str to sequence of dict
+    courses : mapping of str to sequence of PatientCourse
         Per arm, the finished patients (:func:`sims.replication.course.replication_steps`).
 
     Returns

@@ -41,6 +41,7 @@ from sims.episode.backends import run_jobs
 from sims.errors import SimsError
 from sims.replication.population import MAX_CANDIDATES, candidate
 from sims.replication.protocol import Arm
+from sims.replication.results import Assessment, PatientCourse, ReplicationSession
 from sims.trial.config import TrialConfig
 from sims.trial.course import CourseTask, course_seed, course_stepper, probe_summary, rated_fm_ue, session_steps
 
@@ -84,6 +85,9 @@ class ReplicationTask:
         The arm's range at baseline.
     recovery_scale : tuple of (str, float)
         Factors on recovery parameters (:class:`sims.replication.runner.ReplicationConfig`).
+    population : low_layer.patient.recovery.population.Population or None
+        The physiology the candidates' recovery parameters are drawn from
+        (:func:`sims.replication.population.candidate`); None: the card's.
     """
 
     protocol: str
@@ -96,6 +100,7 @@ class ReplicationTask:
     fm_ue_baseline: tuple[float, float]
     days_since_stroke: tuple[float, float]
     recovery_scale: tuple[tuple[str, float], ...] = ()
+    population: Any = None
 
 
 def _screen(task: ReplicationTask, rater: int) -> tuple[Any, Any, Any, Any, int, int]:
@@ -105,7 +110,7 @@ def _screen(task: ReplicationTask, rater: int) -> tuple[Any, Any, Any, Any, int,
     name = f"{task.protocol}:{task.arm.name}#{j}"
     for c in range(MAX_CANDIDATES):
         patient, recovery = candidate([cfg.cohort_seed, j, c, _SCREEN], name, task.days_since_stroke,
-                                       dict(task.recovery_scale))  # fmt: skip
+                                       dict(task.recovery_scale), task.population)  # fmt: skip
         rec = initial_recovery_state(patient, recovery)
         seed = course_seed(cfg, j, c, 0, _SCREEN)
         probe = run_probe(apply_recovery(patient, rec), LowLevelState(), seed)
@@ -126,17 +131,13 @@ def _calendar(arm: Arm, weeks: tuple[float, ...]) -> list[tuple[float, int, int]
     return sorted(events)
 
 
-def replication_steps(task: ReplicationTask) -> Generator[Any, Any, dict[str, Any]]:
+def replication_steps(task: ReplicationTask) -> Generator[Any, Any, PatientCourse]:
     """One patient as a generator: it yields each block it needs, is sent its result, returns the course.
 
     Returns
     -------
-    dict
-        ``protocol``, ``arm``, ``slot``, ``patient``, ``screened`` (candidates tried),
-        ``days_since_stroke`` (at baseline), ``strength`` (at baseline), ``nonfitter``, ``baseline`` (probe
-        summary), ``fm_ue_baseline`` (rated), ``assessments`` (per week: ``week``, ``fm_ue``,
-        ``fm_ue_true``, ``fm_ue_change``, ``fm_proxy``), ``sessions`` (per session its day and the
-        trial's session counts), ``timing``, ``seconds``.
+    PatientCourse
+        The screening, the baseline probe and rated FM-UE, every assessment and session, the timing.
     """
     t_start = time.perf_counter()
     cfg, j, arm = task.config, int(task.slot), task.arm
@@ -151,21 +152,9 @@ def replication_steps(task: ReplicationTask) -> Generator[Any, Any, dict[str, An
     state = LowLevelState()
     pat = apply_recovery(base, rec)
     baseline = probe_summary(probe)
-    out: dict[str, Any] = {
-        "protocol": task.protocol,
-        "arm": arm.name,
-        "policy": task.policy_name,
-        "slot": j,
-        "patient": base.name,
-        "screened": tries,
-        "days_since_stroke": float(rec.days),
-        "strength": [float(x) for x in base.strength],
-        "nonfitter": bool(rec.nonfitter),
-        "baseline": baseline,
-        "fm_ue_baseline": fm_base,
-        "assessments": [],
-        "sessions": [],
-    }
+    days_at_baseline, nonfitter = float(rec.days), bool(rec.nonfitter)
+    assessments: list[Assessment] = []
+    sessions: list[ReplicationSession] = []
     now = 0.0
     for day, kind, i in _calendar(arm, task.weeks):
         hours = (day - now) * 24.0
@@ -184,16 +173,16 @@ def replication_steps(task: ReplicationTask) -> Generator[Any, Any, dict[str, An
             timing["probes"] += time.perf_counter() - t0
             summary = probe_summary(probe)
             fm = rated_fm_ue(probe, (seed, rater))
-            out["assessments"].append(
-                {
-                    "week": task.weeks[i],
-                    "day": day,
-                    "fm_ue": fm,
-                    "fm_ue_true": summary["fm_ue_true"],
-                    "fm_ue_change": fm - fm_base,
-                    "fm_proxy": summary["fm_proxy"],
-                    "days_since_stroke": float(rec.days),
-                }
+            assessments.append(
+                Assessment(
+                    week=float(task.weeks[i]),
+                    day=float(day),
+                    fm_ue=fm,
+                    fm_ue_true=summary.fm_ue_true,
+                    fm_ue_change=fm - fm_base,
+                    fm_proxy=summary.fm_proxy,
+                    days_since_stroke=float(rec.days),
+                )
             )
             continue
         if stepper is None:
@@ -204,15 +193,29 @@ def replication_steps(task: ReplicationTask) -> Generator[Any, Any, dict[str, An
             timing["probes"] += time.perf_counter() - t0
         done = yield from session_steps(course, stepper, rng, i, rec=rec, state=state, probe=probe, timing=timing)
         rec, pat, state = done.recovery, done.patient, done.state
-        out["sessions"].append(done.summary | {"session": i, "day": day})
+        sessions.append(ReplicationSession(i, float(day), done.counts))
     if stepper is not None:
         for what in ("rests", "abstraction"):
             timing[what] += stepper.timing[what]
-    out["timing"] = timing
-    out["seconds"] = time.perf_counter() - t_start
-    return out
+    return PatientCourse(
+        protocol=task.protocol,
+        arm=arm.name,
+        policy=task.policy_name,
+        slot=j,
+        patient=str(base.name),
+        screened=tries,
+        days_since_stroke=days_at_baseline,
+        strength=tuple(float(x) for x in base.strength),
+        nonfitter=nonfitter,
+        baseline=baseline,
+        fm_ue_baseline=fm_base,
+        assessments=tuple(assessments),
+        sessions=tuple(sessions),
+        timing=timing,
+        seconds=time.perf_counter() - t_start,
+    )
 
 
-def run_replication_course(task: ReplicationTask) -> dict[str, Any]:
-    """Run one patient on a worker (each block by :func:`low_layer.run_block`); a JSON-ready dict."""
+def run_replication_course(task: ReplicationTask) -> PatientCourse:
+    """Run one patient on a worker (each block by :func:`low_layer.run_block`)."""
     return run_jobs(replication_steps(task), run_block)

@@ -23,6 +23,7 @@ import numpy as np
 
 from low_layer.patient.params import PATIENTS, sample_cohort
 from low_layer.patient.recovery.params import sample_recovery_params
+from low_layer.patient.recovery.population import Population
 
 __all__ = ["MAX_CANDIDATES", "SPREAD", "STRENGTH_RANGE", "candidate", "preset_between"]
 
@@ -58,7 +59,11 @@ def preset_between(strength: float, name: str) -> Any:
 
 
 def candidate(
-    seed_words: list[int], name: str, days: tuple[float, float], scale: Mapping[str, float] | None = None
+    seed_words: list[int],
+    name: str,
+    days: tuple[float, float],
+    scale: Mapping[str, float] | None = None,
+    population: Population | None = None,
 ) -> tuple[Any, Any]:
     """One candidate: ``(PatientParams, RecoveryParams)`` from ``default_rng(seed_words)``.
 
@@ -72,13 +77,18 @@ def candidate(
     scale : mapping of str to float, optional
         Recovery parameter -> factor applied to every patient's draw (a calibration's candidate
         value: a factor on a log-normal parameter moves its median and keeps its spread).
+    population : low_layer.patient.recovery.population.Population, optional
+        A physiology draw: the recovery parameters are drawn from its shifted distributions by
+        quantiles, so a candidate has the same quantiles in every population (a sensitivity study's
+        common random numbers, :mod:`sims.sensitivity.tasks`). None: the card's distributions.
     """
     rng = np.random.default_rng(seed_words)
     lo, hi = (math.log(x) for x in STRENGTH_RANGE)
     strength = math.exp(lo + (hi - lo) * rng.random())
     base = preset_between(strength, name)
     (patient,) = sample_cohort(base, 1, rng, spread=SPREAD)
-    (recovery,) = sample_recovery_params(rng, 1, overrides={"days_since_stroke": (float(days[0]), float(days[1]))})
+    days_range = {"days_since_stroke": (float(days[0]), float(days[1]))}
+    (recovery,) = sample_recovery_params(rng, 1, overrides=days_range, population=population)
     if scale:
         recovery = recovery.replace(**{k: getattr(recovery, k) * float(f) for k, f in scale.items()})
     return patient.replace(name=name), recovery

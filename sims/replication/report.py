@@ -24,6 +24,7 @@ import numpy as np
 
 from low_layer.outcomes.fugl_meyer import fm_ue_mcid
 from sims.replication.analysis import compare_row
+from sims.replication.results import PatientCourse
 from sims.replication.therapy import policy_name, session_practice
 from sims.runtime.store import TaskOutcome
 
@@ -37,12 +38,12 @@ def _stats(x: Sequence[float]) -> dict[str, float | None]:
     return {"mean": float(a.mean()), "sd": float(a.std(ddof=1)) if a.size > 1 else None}
 
 
-def _arm_summary(protocol: Any, arm: Any, courses: Sequence[Mapping[str, Any]], n_sim: int) -> dict[str, Any]:
+def _arm_summary(protocol: Any, arm: Any, courses: Sequence[PatientCourse], n_sim: int) -> dict[str, Any]:
     change: dict[str, Any] = {}
     for w in protocol.weeks:
-        vals = [a["fm_ue_change"] for c in courses for a in c["assessments"] if math.isclose(a["week"], w)]
+        vals = [a.fm_ue_change for c in courses for a in c.assessments if math.isclose(a.week, w)]
         change[f"{w:g}"] = _stats(vals)
-    days = [c["days_since_stroke"] for c in courses]
+    days = [c.days_since_stroke for c in courses]
     return {
         "n": len(courses),
         "n_planned": n_sim,
@@ -53,10 +54,10 @@ def _arm_summary(protocol: Any, arm: Any, courses: Sequence[Mapping[str, Any]], 
         "sessions_per_week": arm.sessions_per_week,
         "start_week": arm.start_week,
         "practice_seconds_per_session": session_practice(arm),
-        "fm_ue_baseline": _stats([c["fm_ue_baseline"] for c in courses]),
+        "fm_ue_baseline": _stats([c.fm_ue_baseline for c in courses]),
         "change": change,
-        "screened_per_patient": float(np.mean([c["screened"] for c in courses])) if courses else None,
-        "nonfitters": int(sum(bool(c["nonfitter"]) for c in courses)),
+        "screened_per_patient": float(np.mean([c.screened for c in courses])) if courses else None,
+        "nonfitters": int(sum(c.nonfitter for c in courses)),
         "days_since_stroke": {
             "median": float(np.median(days)) if days else None,
             "range": [float(min(days)), float(max(days))] if days else None,
@@ -169,7 +170,7 @@ def _figure(path: Path, report: Mapping[str, Any]) -> None:
 def write_report(
     directory: Path,
     config: Any,
-    courses: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+    courses: Mapping[str, Mapping[str, Sequence[PatientCourse]]],
     outcomes: Sequence[TaskOutcome],
     *,
     wall_seconds: float,

@@ -24,6 +24,7 @@ from sims import options as rules
 from sims.replication.course import ReplicationError, ReplicationTask, arm_seed, run_replication_course
 from sims.replication.protocol import Arm, Protocol, load_protocol
 from sims.replication.report import write_report
+from sims.replication.results import PatientCourse
 from sims.replication.therapy import policy_name, session_practice
 from sims.runtime.directory import check_resume, input_digests, open_study, record_start
 from sims.runtime.files import staged_outputs
@@ -163,7 +164,7 @@ def _layout(config: ReplicationConfig) -> Iterator[tuple[str, Protocol, int, int
 
 def iter_tasks(
     config: ReplicationConfig,
-    course_fn: Callable[[ReplicationTask], dict[str, Any]] = run_replication_course,
+    course_fn: Callable[[ReplicationTask], PatientCourse] = run_replication_course,
 ) -> Iterator[Task]:
     """One task per patient of every arm (lazily; patients are drawn on the worker)."""
     policies = _policies(config)
@@ -182,14 +183,14 @@ def task_count(config: ReplicationConfig) -> int:
     return sum(config.arm_n(arm) for p in config.protocols for arm in p.arms)
 
 
-def _collect(store: ResultStore, config: ReplicationConfig) -> dict[str, dict[str, list[dict[str, Any]]]]:
+def _collect(store: ResultStore, config: ReplicationConfig) -> dict[str, dict[str, list[PatientCourse]]]:
     """Per protocol and arm, the finished patients in slot order (failed ones left out)."""
-    out: dict[str, dict[str, list[dict[str, Any]]]] = {
+    out: dict[str, dict[str, list[PatientCourse]]] = {
         p.name: {arm.name: [] for arm in p.arms} for p in config.protocols
     }
     for key, protocol, a, _slot in _layout(config):
         if store.done(key):
-            out[protocol.name][protocol.arms[a].name].append(store.load(key))
+            out[protocol.name][protocol.arms[a].name].append(store.load(key, PatientCourse))
     return out
 
 
@@ -211,7 +212,7 @@ class ReplicationResult:
     directory: Path
     config: ReplicationConfig
     outcomes: list[TaskOutcome]
-    courses: dict[str, dict[str, list[dict[str, Any]]]]
+    courses: dict[str, dict[str, list[PatientCourse]]]
     report: dict[str, Any]
 
     @property
@@ -229,7 +230,7 @@ def run_replication(
     progress: bool = True,
     plots: bool = True,
     on_event: Callable[[str], None] | None = None,
-    course_fn: Callable[[ReplicationTask], dict[str, Any]] = run_replication_course,
+    course_fn: Callable[[ReplicationTask], PatientCourse] = run_replication_course,
 ) -> ReplicationResult:
     """Run (or resume) the replications of ``config.protocols`` in ``directory``.
 

@@ -17,14 +17,34 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final, Literal
+from typing import Any, Final, Literal, Protocol, TypeVar, overload, runtime_checkable
 
 from high_layer.files import atomic_write_bytes, atomic_write_json
 from high_layer.jsonfile import read_text
-from sims.errors import SimsError
+from sims.errors import ResultFormatError, SimsError
 from sims.runtime.files import NotRegularFileError, check_regular, sha256_file, sha256_json
 
-__all__ = ["ResultStore", "StateError", "TaskOutcome", "finished_results", "sha256_file", "sha256_json"]
+__all__ = [
+    "JsonResult",
+    "ResultStore",
+    "StateError",
+    "TaskOutcome",
+    "finished_results",
+    "sha256_file",
+    "sha256_json",
+]
+
+
+@runtime_checkable
+class JsonResult(Protocol):
+    """A typed task result: written as ``to_json()``, read back by its class's ``from_json(data, where)``."""
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        ...
+
+
+R = TypeVar("R")
 
 
 @dataclass(frozen=True)
@@ -162,13 +182,26 @@ class ResultStore:
         """Whether the task finished and its result file is the one written then (digest checked)."""
         return self.status(key) == "done"
 
-    def load(self, key: str) -> dict[str, Any]:
-        """The result dict of a finished task (digest checked).
+    @overload
+    def load(self, key: str) -> dict[str, Any]: ...
+
+    @overload
+    def load(self, key: str, kind: type[R]) -> R: ...
+
+    def load(self, key: str, kind: type[Any] | None = None) -> Any:
+        """The result of a finished task (digest checked): its JSON object, or ``kind.from_json`` of it.
+
+        Parameters
+        ----------
+        key : str
+        kind : type with a ``from_json(data, where)`` classmethod, optional
+            The typed result to build (:class:`sims.trial.results.CourseResult`, ...); None: the dict.
 
         Raises
         ------
         StateError
-            If it is missing, does not match its digest, or is not a JSON object.
+            If it is missing, does not match its digest, is not a JSON object, or is not the shape of
+            ``kind`` (the message names the file and the key).
         """
         path = self.result_path(key)
         state = self.status(key)
@@ -181,15 +214,23 @@ class ResultStore:
             raise StateError(f"{path}: cannot read task result (invalid JSON at line {exc.lineno})") from None
         if not isinstance(data, dict):
             raise StateError(f"{path}: task result is not a JSON object")
-        return data
+        if kind is None:
+            return data
+        try:
+            return kind.from_json(data, "")
+        except ResultFormatError as exc:
+            raise StateError(f"{path}: not a {kind.__name__}: {exc}") from None
 
     def set_meta(self, **meta: Any) -> None:
         """Store study-level entries (config, input digests, phase timings) in the manifest."""
         self._manifest.update(meta)
         self._write()
 
-    def record(self, key: str, result: dict[str, Any] | None, outcome: TaskOutcome) -> None:
-        """Write a finished task's result (if any) and its manifest entry (with the result's digest)."""
+    def record(self, key: str, result: dict[str, Any] | JsonResult | None, outcome: TaskOutcome) -> None:
+        """Write a finished task's result (if any) and its manifest entry (with the result's digest).
+
+        ``result`` is a JSON-ready dict or a typed result, written as its ``to_json()``.
+        """
         entry: dict[str, Any] = {
             "status": outcome.status,
             "attempts": outcome.attempts,
@@ -200,7 +241,8 @@ class ResultStore:
             path = self.result_path(key)
             self.check_inside(path)
             self._check_regular(path, "result")
-            data = json.dumps(result, allow_nan=False).encode()
+            obj = result.to_json() if isinstance(result, JsonResult) else result
+            data = json.dumps(obj, allow_nan=False).encode()
             atomic_write_bytes(path, data)
             entry["sha256"] = hashlib.sha256(data).hexdigest()
         self._manifest["tasks"][key] = entry

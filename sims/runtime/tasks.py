@@ -38,7 +38,7 @@ from typing import Any, Final
 from tqdm.auto import tqdm
 
 from sims.errors import SimsError
-from sims.runtime.store import ResultStore, TaskOutcome
+from sims.runtime.store import JsonResult, ResultStore, TaskOutcome
 
 __all__ = [
     "Task",
@@ -61,13 +61,14 @@ class Task:
     key : str
         Unique, file-name safe (``/`` makes sub-folders), e.g. ``"explore/0003"``.
     fn : callable
-        Module-level function ``fn(payload) -> dict`` (picklable for process pools and Dask).
+        Module-level function ``fn(payload)`` returning a JSON-ready dict or a typed result with
+        ``to_json()`` (:class:`~sims.runtime.store.JsonResult`); picklable for process pools and Dask.
     payload : object
         Its picklable argument.
     """
 
     key: str
-    fn: Callable[[Any], dict[str, Any]]
+    fn: Callable[[Any], dict[str, Any] | JsonResult]
     payload: Any
 
 
@@ -180,7 +181,7 @@ def run_tasks(
     order: list[str] = []
     source: Iterator[Task] = iter(tasks)
     bar = tqdm(total=total, desc=desc, disable=not progress, leave=False)
-    running: dict[Future[dict[str, Any]], tuple[Task, int, float]] = {}
+    running: dict[Future[dict[str, Any] | JsonResult], tuple[Task, int, float]] = {}
 
     def note(msg: str) -> None:
         if on_event is not None:
@@ -214,7 +215,7 @@ def run_tasks(
             task, attempt, t0 = running.pop(fut)
             store.record(task.key, fut.result(), TaskOutcome(task.key, "ok", attempt, None, time.perf_counter() - t0))
 
-    def failure(fut: Future[dict[str, Any]]) -> BaseException | None:
+    def failure(fut: Future[dict[str, Any] | JsonResult]) -> BaseException | None:
         if fut.cancelled():
             return CancelledError()
         return fut.exception()

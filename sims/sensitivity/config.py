@@ -6,6 +6,14 @@ baseline probe's) under policy A minus the same under policy B. The error-free s
 one: the rated FM-UE adds the rater's error (new per arm and assessment) and rounds to whole points,
 so it would make the question a step function of the parameters with noise that is no physiology;
 what a sensitivity analysis asks is how the *true* effect depends on the uncertain physiology.
+
+With a **protocol** (``--protocol FILE``, a replication protocol, :mod:`sims.replication.protocol`)
+the same contrast is asked on that trial's patients and calendar instead of the trial cohort's:
+every patient is screened to the protocol's inclusion (its baseline FM-UE range and time since
+stroke), and both policies run on one arm's schedule (its sessions, sessions per week, start week
+and practice per session: :attr:`SensitivityConfig.protocol_arm`, by default the first arm with
+therapy sessions); the answer is the change of the error-free FM-UE from baseline to the protocol's
+last assessment week.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from typing import Any, Final
 from low_layer.patient.recovery.population import NOT_PHYSIOLOGY, physiology_names
 from sims import options as rules
 from sims.errors import SimsError
+from sims.replication.protocol import Protocol, ProtocolError, load_protocol
 from sims.trial.config import TrialConfig
 
 __all__ = ["METHODS", "SUBGROUPS", "SensitivityConfig", "SensitivityError"]
@@ -67,6 +76,12 @@ class SensitivityConfig:
         Bootstrap resamples of the intervals.
     retries : int
         Extra attempts of a failed course.
+    protocol : str or None
+        A replication protocol (a TOML file, or a shipped one's name such as ``lo2010``): the question
+        on its population and one arm's calendar (module docstring). With it, ``sessions`` is the
+        protocol's and ``blocks`` the simulated blocks per session; ``subgroup`` must be None.
+    protocol_arm : str or None
+        The arm whose schedule both policies follow (default: the protocol's first arm with sessions).
     """
 
     policies: tuple[str, ...]
@@ -82,6 +97,8 @@ class SensitivityConfig:
     levels: int = 4
     resamples: int = 1000
     retries: int = 1
+    protocol: str | None = None
+    protocol_arm: str | None = None
 
     def __post_init__(self) -> None:
         err = SensitivityError
@@ -118,6 +135,14 @@ class SensitivityConfig:
         if dupes:
             raise err(f"--parameters: {dupes[0]} given more than once")
         object.__setattr__(self, "parameters", names)
+        if self.protocol is not None:
+            if not isinstance(self.protocol, str) or not self.protocol.strip():
+                raise err(f"--protocol: expected a protocol file or a shipped protocol's name, got {self.protocol!r}")
+            if self.subgroup is not None:
+                raise err("--subgroup: not with --protocol (the protocol's inclusion range is the population)")
+            self.schedule()  # the file, and the arm, are checked before anything runs
+        elif self.protocol_arm is not None:
+            raise err("--protocol-arm: only with --protocol")
 
     def trial_config(self) -> TrialConfig:
         """The trial configuration every course runs with (its seeds: the cohort's and every block's)."""
@@ -126,6 +151,40 @@ class SensitivityConfig:
                            policies=self.policies, block_duration=self.block_duration, seed=self.seed,
                            presets=presets, retries=self.retries)  # fmt: skip
 
+    def schedule(self) -> tuple[Protocol, int]:
+        """The protocol and the index of the arm whose calendar the courses follow (``protocol`` set).
+
+        Raises
+        ------
+        SensitivityError
+            ``protocol`` is None, its file cannot be read (the protocol's own message), or the arm is
+            unknown or has no therapy sessions.
+        """
+        if self.protocol is None:
+            raise SensitivityError("this study has no --protocol")
+        try:
+            protocol = load_protocol(self.protocol)
+        except ProtocolError as exc:
+            raise SensitivityError(f"--protocol: {exc}") from None
+        names = [a.name for a in protocol.arms]
+        with_sessions = [i for i, a in enumerate(protocol.arms) if a.sessions > 0 and a.therapy != "none"]
+        if self.protocol_arm is None:
+            if not with_sessions:
+                raise SensitivityError(f"--protocol: {protocol.path}: no arm has therapy sessions")
+            return protocol, with_sessions[0]
+        if self.protocol_arm not in names:
+            raise SensitivityError(f"--protocol-arm: {protocol.path} has no arm {self.protocol_arm!r} "
+                                   f"(its arms: {', '.join(names)})")  # fmt: skip
+        index = names.index(self.protocol_arm)
+        if index not in with_sessions:
+            raise SensitivityError(f"--protocol-arm: arm {self.protocol_arm!r} of {protocol.path} has no therapy "
+                                   "sessions to follow")  # fmt: skip
+        return protocol, index
+
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (tuples as lists)."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+        """JSON-ready dict (tuples as lists; ``protocol`` and ``protocol_arm`` only when set)."""
+        out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+        for key in ("protocol", "protocol_arm"):  # a study without them keeps the manifest of earlier versions
+            if out[key] is None:
+                del out[key]
+        return out

@@ -83,10 +83,14 @@ def figure(path: Path, report: Mapping[str, Any]) -> None:
         ax2.set_xlabel("contrast A - B at the parameter samples, FM-UE points")
         ax2.set_ylabel("samples")
         ax2.set_title("Spread of the answer over the design", fontsize=9)
-    sub = q["subgroup"] or "all presets"
+    if "protocol" in q:  # on a replication protocol's patients and calendar
+        who = (f"{q['patients']} patients of {q['protocol']}, arm {q['arm']}'s {q['sessions']} sessions, "
+               f"to week {q['assessment_week']:g}")  # fmt: skip
+    else:
+        who = (f"{q['patients']} patients, {q['subgroup'] or 'all presets'}, {q['sessions']} sessions x "
+               f"{q['blocks']} blocks")  # fmt: skip
     fig.suptitle(f"Sensitivity of the mean FM-UE change, {q['policies'][0]} minus {q['policies'][1]}\n"
-                 f"({q['patients']} patients, {sub}, {q['sessions']} sessions x {q['blocks']} blocks; "
-                 f"{report['method']}, {report['n_samples']} samples)", fontsize=9.5)  # fmt: skip
+                 f"({who}; {report['method']}, {report['n_samples']} samples)", fontsize=9.5)  # fmt: skip
     fig.tight_layout(rect=(0, 0, 1, 0.93))
     fig.savefig(path, dpi=130, metadata={"Software": None})
     plt.close(fig)

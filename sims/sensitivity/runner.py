@@ -34,8 +34,15 @@ from sims.sensitivity.config import SensitivityConfig, SensitivityError
 from sims.sensitivity.report import write_report
 from sims.sensitivity.sampling import design, sample_count
 from sims.sensitivity.space import ParameterSpace
-from sims.sensitivity.tasks import SensitivityTask, iter_tasks, layout, run_sensitivity_course
-from sims.trial.config import TrialError
+from sims.sensitivity.tasks import (
+    iter_protocol_tasks,
+    iter_tasks,
+    layout,
+    protocol_course_config,
+    run_protocol_course,
+    run_sensitivity_course,
+)
+from sims.trial.config import TrialConfig, TrialError
 from sims.trial.policies import TrialPolicy, parse_policy, policy_file
 from sims.trial.runner import default_spec_path
 
@@ -55,6 +62,8 @@ def _policies(config: SensitivityConfig) -> dict[str, TrialPolicy]:
 
 def _inputs(config: SensitivityConfig) -> dict[str, Path]:
     inputs = {"parameter card": CARD_PATH, "--spec": default_spec_path()}
+    if config.protocol is not None:
+        inputs["--protocol"] = config.schedule()[0].path
     for name in config.policies:
         path = policy_file(name)
         if path is not None:
@@ -105,24 +114,64 @@ class SensitivityResult:
         return [o for o in self.outcomes if o.status == "failed"]
 
 
-def _report(config: SensitivityConfig, space: ParameterSpace, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
-    trial = config.trial_config()
+def _question(config: SensitivityConfig) -> dict[str, Any]:
+    """What the study asks: the contrast and the cohort (or the protocol's population and calendar)."""
     a, b = config.policies
-    params = indices(space.problem(), config.method, x, y, seed=config.seed, resamples=config.resamples,
-                     levels=config.levels)  # fmt: skip
-    return {
-        "question": {
-            "contrast": f"{a} minus {b}",
-            "policies": [a, b],
+    head: dict[str, Any] = {"contrast": f"{a} minus {b}", "policies": [a, b]}
+    if config.protocol is None:
+        return head | {
             "endpoint": "mean over patients of the error-free FM-UE change (fm_ue_true of the post-course probe "
             "minus the baseline probe's), policy A minus policy B",
             "subgroup": config.subgroup,
-            "presets": list(trial.presets),
+            "presets": list(config.trial_config().presets),
             "patients": config.patients,
             "sessions": config.sessions,
             "blocks": config.blocks,
             "block_duration": config.block_duration,
             "seed": config.seed,
+        }
+    protocol, index = config.schedule()
+    arm = protocol.arms[index]
+    week = max(protocol.weeks)
+    course = _course_config(config)
+    return head | {
+        "endpoint": f"mean over patients of the error-free FM-UE change from baseline to week {week:g} of "
+        f"{protocol.name}, policy A minus policy B, both on the schedule of its arm {arm.name!r}",
+        "protocol": protocol.name,
+        "protocol_file": str(protocol.path),
+        "citation": protocol.citation,
+        "arm": arm.name,
+        "assessment_week": week,
+        "inclusion": {
+            "fm_ue_baseline": list(protocol.fm_ue_baseline),
+            "days_since_stroke": list(arm.days_since_stroke or protocol.days_since_stroke),
+        },  # fmt: skip
+        "patients": config.patients,
+        "sessions": course.sessions,
+        "sessions_per_week": arm.sessions_per_week,
+        "start_week": arm.start_week,
+        "session_practice": course.session_practice,
+        "blocks": config.blocks,
+        "block_duration": config.block_duration,
+        "seed": config.seed,
+    }
+
+
+def _course_config(config: SensitivityConfig) -> TrialConfig:
+    """The configuration every course runs with: the trial's, or the protocol arm's."""
+    if config.protocol is None:
+        return config.trial_config()
+    protocol, index = config.schedule()
+    return protocol_course_config(protocol, index, patients=config.patients, seed=config.seed, blocks=config.blocks,
+                                  block_duration=config.block_duration, retries=config.retries)  # fmt: skip
+
+
+def _report(config: SensitivityConfig, space: ParameterSpace, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    params = indices(space.problem(), config.method, x, y, seed=config.seed, resamples=config.resamples,
+                     levels=config.levels)  # fmt: skip
+    return {
+        "question": _question(config)
+        | {
             "answer_mean": float(np.mean(y)),
             "answer_sd": float(np.std(y, ddof=1)) if len(y) > 1 else 0.0,
             "answer_range": [float(np.min(y)), float(np.max(y))],
@@ -149,7 +198,7 @@ def run_sensitivity(
     progress: bool = True,
     plots: bool = True,
     on_event: Callable[[str], None] | None = None,
-    course_fn: Callable[[SensitivityTask], dict[str, Any]] = run_sensitivity_course,
+    course_fn: Callable[[Any], dict[str, Any]] | None = None,
 ) -> SensitivityResult:
     """Run (or resume) a sensitivity study in ``directory``.
 
@@ -168,14 +217,16 @@ def run_sensitivity(
         Write ``sensitivity.png``.
     on_event : callable, optional
         Receives one-line messages (failures, retries).
-    course_fn : callable
-        The task function (tests inject failures or a stand-in model through it).
+    course_fn : callable, optional
+        The task function (tests inject failures or a stand-in model through it); default
+        :func:`~sims.sensitivity.tasks.run_sensitivity_course`, or
+        :func:`~sims.sensitivity.tasks.run_protocol_course` on a protocol.
 
     Raises
     ------
     SensitivityError
         Before anything is created: a bad policy, a directory holding another study, or a resume with
-        another configuration or a changed input (the card, the spec, a policy file).
+        another configuration or a changed input (the card, the spec, a policy file, the protocol).
     """
     note = on_event or (lambda msg: None)
     out = Path(directory)
@@ -194,7 +245,13 @@ def run_sensitivity(
         t0 = time.perf_counter()
         with ExitStack() as stack:
             ex = executor if executor is not None else stack.enter_context(ThreadPoolExecutor(1))
-            tasks = iter_tasks(config.trial_config(), space, x, policies, course_fn)
+            course = _course_config(config)
+            if config.protocol is None:
+                tasks = iter_tasks(course, space, x, policies, course_fn or run_sensitivity_course)
+            else:
+                protocol, index = config.schedule()
+                tasks = iter_protocol_tasks(protocol, index, course, config.policies, space, x, policies,
+                                            config.patients, course_fn or run_protocol_course)  # fmt: skip
             outcomes = run_tasks(ex, tasks, store, retries=config.retries, progress=progress, desc="courses",
                                  on_event=note, total=len(x) * config.patients * 2)  # fmt: skip
         wall = time.perf_counter() - t0

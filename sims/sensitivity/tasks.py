@@ -15,10 +15,20 @@ At parameter sample ``i`` patient ``k`` under policy ``p`` runs the trial's cour
 So the answer's change from one sample to the next is the parameters' doing, not the luck of the
 draw (common random numbers). A task returns only what the question needs (the error-free FM-UE at
 baseline and post), so a study's result files stay small.
+
+On a **protocol** (:meth:`~sims.sensitivity.config.SensitivityConfig.schedule`) patient ``k`` is
+slot ``k`` of the protocol's arm (:func:`sims.replication.course.replication_steps`): candidates
+screened to the protocol's inclusion from the arm's seed, their recovery parameters drawn from the
+sample's population by quantiles, the arm's calendar and dose, and the error-free FM-UE at the last
+assessment week as "post". Both policies follow the same arm, so they share its seeds and its rater
+and screen the same patient (common random numbers within a sample). Across samples a candidate
+keeps its body and quantiles, but the population can change whom the screening keeps: inclusion on
+a baseline that depends on the physiology is part of the question, as in a real trial.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -27,6 +37,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from low_layer.patient.recovery.params import population_patient
+from sims.replication.course import ReplicationTask, run_replication_course
+from sims.replication.protocol import Protocol
+from sims.replication.runner import ReplicationConfig, arm_config
 from sims.runtime.cohort import cohort_patient
 from sims.runtime.tasks import Task
 from sims.sensitivity.space import ParameterSpace
@@ -34,7 +47,18 @@ from sims.trial.config import TrialConfig
 from sims.trial.course import CourseTask, run_course
 from sims.trial.policies import TrialPolicy, policy_key
 
-__all__ = ["PATIENT_DRAW", "SensitivityTask", "iter_tasks", "layout", "run_sensitivity_course", "task_key"]
+__all__ = [
+    "PATIENT_DRAW",
+    "ProtocolTask",
+    "SensitivityTask",
+    "iter_protocol_tasks",
+    "iter_tasks",
+    "layout",
+    "protocol_course_config",
+    "run_protocol_course",
+    "run_sensitivity_course",
+    "task_key",
+]
 
 #: The physiology-draw index of the patients' seed stream (the same patients at every sample).
 PATIENT_DRAW = 0
@@ -51,19 +75,83 @@ class SensitivityTask:
 def run_sensitivity_course(task: SensitivityTask) -> dict[str, Any]:
     """Run one course; return its sample, policy, patient and error-free FM-UE at baseline and post (JSON-ready)."""
     out = run_course(task.course)
-    base, post = float(out["baseline"]["fm_ue_true"]), float(out["post"]["fm_ue_true"])
+    base, post = out.baseline.fm_ue_true, out.post.fm_ue_true
     return {
         "sample": task.sample,
-        "policy": out["policy"],
-        "index": out["index"],
+        "policy": out.policy,
+        "index": out.index,
         "fm_ue_true_baseline": base,
         "fm_ue_true_post": post,
         "fm_ue_true_change": post - base,
-        "diverged": int(out["totals"]["diverged"]),
-        "practice_blocks": int(out["totals"]["practice_blocks"]),
-        "seconds": float(out["seconds"]),
-        "cpu_seconds": float(out["cpu_seconds"]),
+        "diverged": out.totals.counts.diverged,
+        "practice_blocks": out.totals.counts.practice_blocks,
+        "seconds": out.seconds,
+        "cpu_seconds": out.cpu_seconds,
     }
+
+
+@dataclass(frozen=True)
+class ProtocolTask:
+    """The picklable payload of one course on a protocol: the replication's task and its sample."""
+
+    sample: int
+    course: ReplicationTask
+
+
+def run_protocol_course(task: ProtocolTask) -> dict[str, Any]:
+    """Run one protocol patient; return what :func:`run_sensitivity_course` returns, "post" the last week's."""
+    c0 = time.process_time()
+    out = run_replication_course(task.course)
+    last = out.assessments[-1]
+    base, post = out.baseline.fm_ue_true, last.fm_ue_true
+    return {
+        "sample": task.sample,
+        "policy": out.policy,
+        "index": out.slot,
+        "fm_ue_true_baseline": base,
+        "fm_ue_true_post": post,
+        "fm_ue_true_change": post - base,
+        "week": last.week,
+        "screened": out.screened,
+        "diverged": sum(s.counts.diverged for s in out.sessions),
+        "practice_blocks": sum(s.counts.practice_blocks for s in out.sessions),
+        "seconds": out.seconds,
+        "cpu_seconds": time.process_time() - c0,
+    }
+
+
+def protocol_course_config(
+    protocol: Protocol, arm: int, *, patients: int, seed: int, blocks: int, block_duration: float, retries: int
+) -> TrialConfig:
+    """The course configuration on arm ``arm`` of ``protocol``: the replication's (its seed, dose, calendar)."""
+    replication = ReplicationConfig((protocol,), n=patients, seed=seed, blocks=blocks, block_duration=block_duration,
+                                    retries=retries)  # fmt: skip
+    return arm_config(replication, protocol, arm)
+
+
+def iter_protocol_tasks(
+    protocol: Protocol,
+    arm: int,
+    course: TrialConfig,
+    policy_names: Sequence[str],
+    space: ParameterSpace,
+    x: NDArray[np.float64],
+    policies: dict[str, TrialPolicy],
+    patients: int,
+    course_fn: Callable[[ProtocolTask], dict[str, Any]] = run_protocol_course,
+) -> Iterator[Task]:
+    """Every course of the design ``x`` (shape (samples, D)) on arm ``arm`` of ``protocol``, lazily.
+
+    ``course`` is :func:`protocol_course_config`'s; patient ``k`` is the arm's slot ``k``; only the
+    protocol's last assessment week is assessed (the question's "post").
+    """
+    schedule = protocol.arms[arm]
+    days = schedule.days_since_stroke or protocol.days_since_stroke
+    weeks = (max(protocol.weeks),)
+    for key, i, k, name in layout(len(x), patients, policy_names):
+        payload = ReplicationTask(protocol.name, schedule, course, name, policies[name], k, weeks,
+                                  protocol.fm_ue_baseline, days, (), space.population(x[i]))  # fmt: skip
+        yield Task(key, course_fn, ProtocolTask(i, payload))
 
 
 def task_key(sample: int, policy: str, k: int) -> str:

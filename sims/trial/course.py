@@ -1,9 +1,9 @@
 """One patient's course under one policy: sessions of blocks, real rests, recovery, probes.
 
 This module is the trial's only contact with the low layer (blocks, rests, probes, the recovery
-model); everything else in :mod:`sims.trial` works on the JSON-ready dict :func:`run_course` returns.
-A course is sequential (each block's patient is the previous block's recovered patient), so it is
-one executor task. Each session is an episode of the one episode stepper
+model); everything else in :mod:`sims.trial` works on the :class:`~sims.trial.results.CourseResult`
+:func:`run_course` returns. A course is sequential (each block's patient is the previous block's
+recovered patient), so it is one executor task. Each session is an episode of the one episode stepper
 (:class:`sims.episode.stepper.EpisodeStepper`, :func:`course_stepper`): it runs the blocks, the
 supported rests and rates them; the course chooses the actions (the policy), changes the patient
 (the recovery model) and reads the outcomes.
@@ -70,6 +70,16 @@ from sims.episode.stepper import EpisodeStepper
 from sims.trial.config import TrialConfig
 from sims.trial.endpoints import endpoint
 from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
+from sims.trial.results import (
+    BlockDetail,
+    BlockRow,
+    CourseGroupResult,
+    CourseResult,
+    CourseTotals,
+    ProbeSummary,
+    SessionCounts,
+    SessionResult,
+)
 
 __all__ = [
     "CourseSeeds",
@@ -132,38 +142,49 @@ def rated_fm_ue(score: Any, rater_seed: Sequence[int]) -> int:
     return int(fugl_meyer_ue(score, np.random.default_rng([*(int(x) for x in rater_seed), 66])).score)
 
 
-def probe_summary(score: Any) -> dict[str, Any]:
-    """The JSON-ready part of a :class:`~low_layer.outcomes.probe_score.ProbeScore` a trial reports.
+def probe_summary(score: Any) -> ProbeSummary:
+    """The part of a probe's score a trial reports.
 
     ``fm_ue_true`` is the Fugl-Meyer upper-extremity score (0-66) without rater error and
     ``fm_ue_items`` its measured items (:func:`low_layer.outcomes.fugl_meyer.fugl_meyer_ue`);
     ``fm_proxy`` is the probe's continuous composite (secondary).
+
+    Parameters
+    ----------
+    score : low_layer.outcomes.probe_score.ProbeScore or low_layer.probe3d.Probe3D
+
+    Returns
+    -------
+    ProbeSummary
     """
     fm = fugl_meyer_ue(score)
+    items = {str(k): int(v) for k, v in fm.items}
     if not isinstance(score, ProbeScore):  # the 3D arm's probe (low_layer.probe3d.Probe3D)
-        return {
-            "fm_ue_true": float(fm.true_score),
-            "fm_ue_items": dict(fm.items),
-            "fm_proxy": float(score.fm_proxy),
-            "nihss_motor_arm": int(score.nihss_motor_arm),
-            "rom_fraction": [_rom_fraction(score)],
-            "work_area_ratio": _finite(score.work_area_ratio),
-            "statuses": [status for _, status in score.statuses],
-        }
-    return {
-        "fm_ue_true": float(fm.true_score),
-        "fm_ue_items": dict(fm.items),
-        "fm_proxy": float(score.fm_proxy),
-        "nihss_motor_arm": int(score.nihss_motor_arm),
-        "rom_fraction": [float(x) for x in score.rom_fraction],
-        "peak_speed": _finite(score.peak_speed),
-        "speed_fraction": _finite(score.speed_fraction),
-        "sparc": _finite(score.sparc),
-        "ldj": _finite(score.ldj),
-        "hold_drift": _finite(score.hold_drift),
-        "subscores": [float(x) for x in score.subscores],
-        "statuses": list(score.statuses),
-    }
+        return ProbeSummary(
+            "3d",
+            fm_ue_true=float(fm.true_score),
+            fm_ue_items=items,
+            fm_proxy=float(score.fm_proxy),
+            nihss_motor_arm=int(score.nihss_motor_arm),
+            rom_fraction=(_rom_fraction(score),),
+            statuses=tuple(str(status) for _, status in score.statuses),
+            work_area_ratio=_finite(score.work_area_ratio),
+        )
+    return ProbeSummary(
+        "planar",
+        fm_ue_true=float(fm.true_score),
+        fm_ue_items=items,
+        fm_proxy=float(score.fm_proxy),
+        nihss_motor_arm=int(score.nihss_motor_arm),
+        rom_fraction=tuple(float(x) for x in score.rom_fraction),
+        statuses=tuple(str(x) for x in score.statuses),
+        peak_speed=_finite(score.peak_speed),
+        speed_fraction=_finite(score.speed_fraction),
+        sparc=_finite(score.sparc),
+        ldj=_finite(score.ldj),
+        hold_drift=_finite(score.hold_drift),
+        subscores=tuple(float(x) for x in score.subscores),
+    )
 
 
 def _rom_fraction(score: Any) -> float:
@@ -182,15 +203,15 @@ def _fatigue(state: Any) -> float:
     return float(np.mean(np.asarray(state.patient.fatigue)[:, 2]))
 
 
-def run_course(task: CourseTask) -> dict[str, Any]:
-    """Run one course on a worker; return a JSON-ready dict (see :func:`course_steps`).
+def run_course(task: CourseTask) -> CourseResult:
+    """Run one course on a worker (see :func:`course_steps`).
 
     Each block the course asks for is run by :func:`low_layer.run_block`.
     """
     return run_jobs(course_steps(task), run_block)
 
 
-def run_course_group(tasks: list[CourseTask]) -> dict[str, Any]:
+def run_course_group(tasks: list[CourseTask]) -> CourseGroupResult:
     """Run independent courses in lockstep: their pending blocks go to :func:`low_layer.run_blocks` together.
 
     A course's blocks are sequential, but courses (patients, policies) are independent: each round
@@ -200,10 +221,10 @@ def run_course_group(tasks: list[CourseTask]) -> dict[str, Any]:
 
     Returns
     -------
-    dict
-        ``courses``: the course dicts, in the order of ``tasks``.
+    CourseGroupResult
+        The courses, in the order of ``tasks``.
     """
-    out: list[dict[str, Any] | None] = [None] * len(tasks)
+    out: list[CourseResult | None] = [None] * len(tasks)
     running: dict[int, Any] = {}
     jobs: dict[int, Any] = {}
     for i, task in enumerate(tasks):
@@ -223,7 +244,8 @@ def run_course_group(tasks: list[CourseTask]) -> dict[str, Any]:
             except StopIteration as done:
                 out[i] = done.value
                 del running[i]
-    return {"courses": out}
+    assert all(c is not None for c in out)
+    return CourseGroupResult(tuple(c for c in out if c is not None))
 
 
 @dataclass(frozen=True)
@@ -279,11 +301,10 @@ class SessionRun:
         The patient after the session (:func:`~low_layer.patient.recovery.dynamics.apply_recovery`).
     state : low_layer.LowLevelState
         The low-level state at the end of the session (fatigue, slacking, learned assistance).
-    summary : dict
-        JSON-ready counts: ``practice_blocks``, ``rests``, ``safety_stops``, ``diverged``,
-        ``active_repetitions``, ``active_seconds``.
-    rows : list of dict
-        One JSON-ready row per slot.
+    counts : SessionCounts
+        The session's practice blocks, rests, safety stops, diverged blocks and active dose.
+    rows : list of BlockRow
+        One row per slot.
     fatigue : list of float
         Mean fatigued fraction of each practice block.
     """
@@ -291,8 +312,8 @@ class SessionRun:
     recovery: Any
     patient: Any
     state: Any
-    summary: dict[str, Any]
-    rows: list[dict[str, Any]]
+    counts: SessionCounts
+    rows: list[BlockRow]
     fatigue: list[float]
 
 
@@ -321,31 +342,28 @@ def session_steps(
     stepper.reset(carry=state, patient=pat, probe=probe, seeds=CourseSeeds(cfg, int(task.index), session))
     last: LastBlock | None = None
     fat: list[float] = []
-    rows: list[dict[str, Any]] = []
-    sess: dict[str, Any] = {"practice_blocks": 0, "rests": 0, "safety_stops": 0, "diverged": 0,
-                            "active_repetitions": 0.0, "active_seconds": 0.0}  # fmt: skip
+    rows: list[BlockRow] = []
+    n_blocks = n_rests = n_stops = n_diverged = 0
+    repetitions = active_seconds = 0.0
     s = session
     for b in range(cfg.blocks if policy.practises else 0):
         stepper.rest_before_next(patient=pat)  # the policy decides on the rested patient
         obs = Observation(s, b, stepper.state, view, last, _fatigue(stepper.carry))
         action = policy.decide(obs, rng)
-        row: dict[str, Any] = {"session": s, "block": b, "fatigue_before": obs.fatigue}
         if isinstance(action, Rest):
             out = stepper.step(*stepper.action_index(REST))
-            sess["rests"] += 1
-            rows.append(row | {"action": "rest", "controller": None, "strategy": None, "status": out.status,
-                               "recovered": float(np.mean(rec.practice))})  # fmt: skip
+            n_rests += 1
+            rows.append(BlockRow(s, b, obs.fatigue, "rest", None, None, out.status, float(np.mean(rec.practice))))
             continue
         if not isinstance(action, Practice):
             raise TypeError(f"policy {task.policy_name!r}: decide() returned {action!r}, not Practice or Rest")
         a0, a1 = stepper.action_index(action.strategy, action.controller)
         out = yield from _timed(stepper.step_jobs(a0, a1), timing)
         status = out.status
-        row |= {"action": "practice", "controller": action.controller, "strategy": action.strategy,
-                "status": status}  # fmt: skip
+        row = BlockRow(s, b, obs.fatigue, "practice", action.controller, action.strategy, status, math.nan)
         if out.diverged:
-            sess["diverged"] += 1
-            rows.append(row | {"recovered": float(np.mean(rec.practice))})
+            n_diverged += 1
+            rows.append(dataclasses.replace(row, recovered=float(np.mean(rec.practice))))
             continue
         result = out.result
         dose = _timed_call(timing, "dose", practice_from_block, result, represents=cfg.represents)
@@ -353,28 +371,27 @@ def session_steps(
         pat = _timed_call(timing, "recovery", apply_recovery, base, rec)
         err = float(np.mean(dose.tracking_error))
         last = LastBlock(action.controller, action.strategy, status, err)
-        sess["practice_blocks"] += 1
-        sess["safety_stops"] += status == "safety_stop"
-        sess["active_repetitions"] += float(np.mean(dose.active_repetitions))
-        sess["active_seconds"] += dose.active_time
+        reps = float(np.mean(dose.active_repetitions))
+        n_blocks += 1
+        n_stops += status == "safety_stop"
+        repetitions += reps
+        active_seconds += dose.active_time
         fat.append(float(np.mean(dose.mean_fatigue)))
-        rows.append(
-            row
-            | {
-                "active_repetitions": float(np.mean(dose.active_repetitions)),
-                "active_seconds": dose.active_time,
-                "share": float(np.mean(dose.share)),
-                "progress": float(np.mean(dose.progress)),
-                "tracking_error": err,
-                "mean_fatigue": float(np.mean(dose.mean_fatigue)),
-                "fatigue_after": _fatigue(result.final_state),
-                "assistance": dose.assistance,
-                "effort_level": dose.effort_level,
-                "abstract_state": list(stepper.state),
-                "recovered": float(np.mean(rec.practice)),
-            }
+        detail = BlockDetail(
+            active_repetitions=reps,
+            active_seconds=float(dose.active_time),
+            share=float(np.mean(dose.share)),
+            progress=float(np.mean(dose.progress)),
+            tracking_error=err,
+            mean_fatigue=float(np.mean(dose.mean_fatigue)),
+            fatigue_after=_fatigue(result.final_state),
+            assistance=float(dose.assistance),
+            effort_level=float(dose.effort_level),
+            abstract_state=tuple(int(x) for x in stepper.state),
         )
-    return SessionRun(rec, pat, stepper.carry, sess, rows, fat)
+        rows.append(dataclasses.replace(row, recovered=float(np.mean(rec.practice)), detail=detail))
+    counts = SessionCounts(n_blocks, n_rests, n_stops, n_diverged, repetitions, float(active_seconds))
+    return SessionRun(rec, pat, stepper.carry, counts, rows, fat)
 
 
 def course_stepper(task: CourseTask) -> Any:
@@ -419,24 +436,19 @@ def _timed(jobs: Generator[Any, Any, Any], timing: dict[str, float]) -> Generato
         return done.value
 
 
-def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
+def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     """One course as a generator: it yields each block it needs, is sent the block's result, returns the course.
 
     Each session is an episode of :func:`course_stepper` (its probe, rests and seeds the course's):
     each block is yielded as a :class:`low_layer.BlockJob` and answered with its
     :class:`~low_layer.BlockResult` (:func:`run_course` with ``run_block``, :func:`run_course_group` with
-    ``run_blocks``); the return value is the course's JSON-ready dict (see the module docstring).
+    ``run_blocks``); the return value is the course (see the module docstring).
 
     Returns
     -------
-    dict
-        ``policy``, ``index``, ``patient`` (name), ``baseline``, ``post`` (probe summaries),
-        ``sessions`` (per session: ``probe_start``, ``probe_end``, strength, practice-recovered
-        fraction ``recovered`` and spontaneously recovered ``spontaneous`` of the deficit, days since stroke,
-        ``fm_ue_start``, ``fm_ue_end``: the rated FM-UE, dose, fatigue, safety stops), ``fm_ue_baseline``,
-        ``fm_ue_post``, ``fm_ue_change`` (rated FM-UE, the primary endpoint; ``endpoint`` is the FM-proxy
-        change), ``blocks`` (one row per slot), ``totals``, ``timing``
-        (seconds in blocks, rests, probes, dose and recovery), ``seconds``, ``cpu_seconds``.
+    CourseResult
+        The probes (baseline, each session's start and end, post), the rated FM-UE, every session
+        and block slot, the totals, the timing and the trial's endpoint.
     """
     t_start, c_start = time.perf_counter(), time.process_time()
     cfg, k = task.config, int(task.index)
@@ -453,9 +465,9 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
     rec = initial_recovery_state(base, rparams)
     arm = cfg.arm
     state = fresh_state(arm)
-    sessions: list[dict[str, Any]] = []
-    rows: list[dict[str, Any]] = []
-    baseline: dict[str, Any] | None = None
+    sessions: list[SessionResult] = []
+    rows: list[BlockRow] = []
+    baseline: ProbeSummary | None = None
     fm_baseline = 0  # set with the baseline
     for s in range(cfg.sessions):
         pat = timed("recovery", apply_recovery, base, rec)
@@ -465,27 +477,27 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
             baseline = probe_summary(start)
             fm_baseline = rated_fm_ue(start, (start_seed, rater))
         done = yield from session_steps(task, stepper, rng, s, rec=rec, state=state, probe=start, timing=timing)
-        rec, pat, state, sess = done.recovery, done.patient, done.state, done.summary
+        rec, pat, state = done.recovery, done.patient, done.state
         rows.extend(done.rows)
         fat = done.fatigue
         end_seed = course_seed(cfg, k, s, 0, _PROBE_END)
         end = timed("probes", run_probe, pat, state, end_seed, arm=arm)
         sessions.append(
-            sess
-            | {
-                "session": s,
-                "probe_start": probe_summary(start),
-                "probe_end": probe_summary(end),
-                "fm_ue_start": rated_fm_ue(start, (start_seed, rater)),
-                "fm_ue_end": rated_fm_ue(end, (end_seed, rater)),
-                "mean_fatigue": float(np.mean(fat)) if fat else 0.0,
-                "max_fatigue": float(np.max(fat)) if fat else 0.0,
-                "end_fatigue": _fatigue(state),
-                "strength": [float(x) for x in pat.strength],
-                "recovered": [float(x) for x in rec.practice],
-                "spontaneous": float(rec.spontaneous),
-                "days_since_stroke": float(rec.days),
-            }
+            SessionResult(
+                session=s,
+                counts=done.counts,
+                probe_start=probe_summary(start),
+                probe_end=probe_summary(end),
+                fm_ue_start=rated_fm_ue(start, (start_seed, rater)),
+                fm_ue_end=rated_fm_ue(end, (end_seed, rater)),
+                mean_fatigue=float(np.mean(fat)) if fat else 0.0,
+                max_fatigue=float(np.max(fat)) if fat else 0.0,
+                end_fatigue=_fatigue(state),
+                strength=tuple(float(x) for x in pat.strength),
+                recovered=tuple(float(x) for x in rec.practice),
+                spontaneous=float(rec.spontaneous),
+                days_since_stroke=float(rec.days),
+            )
         )
         rec = timed("recovery", between_sessions, rec, cfg.hours_between_sessions, rparams)
         rested = timed("rests", rest, state, cfg.hours_between_sessions * 3600.0, pat, arm=arm)
@@ -496,37 +508,40 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, dict[str, Any]]:
     post = timed("probes", run_probe, pat, state, post_seed, arm=arm)
     fm_post = rated_fm_ue(post, (post_seed, rater))
     assert baseline is not None
-    totals = {
-        key: sum(x[key] for x in sessions)
-        for key in ("practice_blocks", "rests", "safety_stops", "diverged", "active_repetitions", "active_seconds")
-    }
-    fat = [r["mean_fatigue"] for r in rows if "mean_fatigue" in r]
-    totals |= {
-        "active_minutes": totals["active_seconds"] / 60.0,
-        "mean_fatigue": float(np.mean(fat)) if fat else 0.0,
-        "max_fatigue": float(np.max(fat)) if fat else 0.0,
-        "final_strength": [float(x) for x in pat.strength],
-        "final_recovered": [float(x) for x in rec.practice],
-        "final_spontaneous": float(rec.spontaneous),
-    }
+    fat = [r.detail.mean_fatigue for r in rows if r.detail is not None]
+    counts = SessionCounts(
+        practice_blocks=sum(x.counts.practice_blocks for x in sessions),
+        rests=sum(x.counts.rests for x in sessions),
+        safety_stops=sum(x.counts.safety_stops for x in sessions),
+        diverged=sum(x.counts.diverged for x in sessions),
+        active_repetitions=sum((x.counts.active_repetitions for x in sessions), 0.0),
+        active_seconds=sum((x.counts.active_seconds for x in sessions), 0.0),
+    )
+    totals = CourseTotals(
+        counts=counts,
+        active_minutes=counts.active_seconds / 60.0,
+        mean_fatigue=float(np.mean(fat)) if fat else 0.0,
+        max_fatigue=float(np.max(fat)) if fat else 0.0,
+        final_strength=tuple(float(x) for x in pat.strength),
+        final_recovered=tuple(float(x) for x in rec.practice),
+        final_spontaneous=float(rec.spontaneous),
+    )
     for what in ("rests", "abstraction"):
         timing[what] += stepper.timing[what]
-    course = {
-        "policy": task.policy_name,
-        "describe": policy.describe(),
-        "index": k,
-        "patient": str(base.name),
-        "baseline": baseline,
-        "post": probe_summary(post),
-        "fm_ue_baseline": fm_baseline,
-        "fm_ue_post": fm_post,
-        "fm_ue_change": fm_post - fm_baseline,
-        "sessions": sessions,
-        "blocks": rows,
-        "totals": totals,
-        "timing": timing,
-        "seconds": time.perf_counter() - t_start,
-        "cpu_seconds": time.process_time() - c_start,
-    }
-    course["endpoint"] = endpoint(cfg.endpoint).value(course)
-    return course
+    course = CourseResult(
+        policy=task.policy_name,
+        describe=policy.describe(),
+        index=k,
+        patient=str(base.name),
+        baseline=baseline,
+        post=probe_summary(post),
+        fm_ue_baseline=fm_baseline,
+        fm_ue_post=fm_post,
+        sessions=tuple(sessions),
+        blocks=tuple(rows),
+        totals=totals,
+        timing=timing,
+        seconds=time.perf_counter() - t_start,
+        cpu_seconds=time.process_time() - c_start,
+    )
+    return course.with_endpoint(endpoint(cfg.endpoint).value(course))

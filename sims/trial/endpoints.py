@@ -1,8 +1,9 @@
 """A trial's primary endpoint, chosen by name from a registry (``camdp trial --endpoint NAME``).
 
-An :class:`Endpoint` reads one number from a finished course (the dict of
-:func:`sims.trial.course.run_course`: its baseline and post-course probe summaries and its rated
-FM-UE), and says what it is and in which unit, for the report, the figures and the analysis plan.
+An :class:`Endpoint` reads one number from a finished course (the
+:class:`~sims.trial.results.CourseResult` of :func:`sims.trial.course.run_course`: its baseline and
+post-course probe summaries and its rated FM-UE), and says what it is and in which unit, for the
+report, the figures and the analysis plan.
 The built-in ones:
 
 - ``fm_proxy_change`` (the default): the change of the probe's continuous Fugl-Meyer-like composite
@@ -13,17 +14,18 @@ The built-in ones:
   the scale of a real trial and of the MCID.
 
 A study of its own registers another with :func:`register_endpoint`; every course then carries it
-as ``course["endpoint"]``.
+as ``course.endpoint``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Final
+from typing import Final
 
 from sims.errors import SimsError
+from sims.trial.results import CourseResult
 
 __all__ = ["DEFAULT_ENDPOINT", "ENDPOINTS", "Endpoint", "EndpointError", "endpoint", "register_endpoint"]
 
@@ -45,13 +47,14 @@ class Endpoint:
     label : str
         What tables and axis labels call it, followed by "points" or "change", e.g. ``"FM-proxy"``.
     value : callable
-        ``value(course) -> float``: the endpoint of one finished course.
+        ``value(course) -> float``: the endpoint of one finished course (a
+        :class:`~sims.trial.results.CourseResult`).
     """
 
     name: str
     description: str
     label: str
-    value: Callable[[Mapping[str, Any]], float]
+    value: Callable[[CourseResult], float]
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
@@ -60,15 +63,15 @@ class Endpoint:
             raise EndpointError(f"endpoint {self.name!r}: value must be callable, got {type(self.value).__name__}")
 
 
-def _probe_change(key: str) -> Callable[[Mapping[str, Any]], float]:
-    def change(course: Mapping[str, Any]) -> float:
-        return float(course["post"][key]) - float(course["baseline"][key])
+def _probe_change(key: str) -> Callable[[CourseResult], float]:
+    def change(course: CourseResult) -> float:
+        return float(getattr(course.post, key)) - float(getattr(course.baseline, key))
 
     return change
 
 
-def _rated_change(course: Mapping[str, Any]) -> float:
-    return float(course["fm_ue_post"]) - float(course["fm_ue_baseline"])
+def _rated_change(course: CourseResult) -> float:
+    return float(course.fm_ue_post) - float(course.fm_ue_baseline)
 
 
 _TIMES = (

@@ -51,6 +51,7 @@ from sims.trial.config import TrialConfig
 from sims.trial.endpoints import endpoint
 from sims.trial.policies import policy_key
 from sims.trial.report import policy_colors, short_labels
+from sims.trial.results import CourseResult
 
 __all__ = ["APPLICATION_ID", "read_trial_recording", "trial_markdown", "write_trial_recording"]
 
@@ -136,7 +137,7 @@ def _days(values: Sequence[float]) -> rr.TimeColumn:
 def write_trial_recording(
     path: str | Path,
     config: TrialConfig,
-    courses: Mapping[str, Sequence[Mapping[str, Any] | None]],
+    courses: Mapping[str, Sequence[CourseResult | None]],
     report: Mapping[str, Any],
     *,
     replace: bool = True,
@@ -179,7 +180,7 @@ def write_trial_recording(
 def _log_trial(
     writer: RrdWriter,
     config: TrialConfig,
-    courses: Mapping[str, Sequence[Mapping[str, Any] | None]],
+    courses: Mapping[str, Sequence[CourseResult | None]],
     report: Mapping[str, Any],
     done: list[int],
 ) -> None:
@@ -213,32 +214,32 @@ def _log_trial(
         for c in courses[name]:
             if c is None:
                 continue
-            k = int(c["index"])
-            sess = c["sessions"]
-            fm = [x for s in sess for x in (s["probe_start"]["fm_proxy"], s["probe_end"]["fm_proxy"])]
-            fm.append(c["post"]["fm_proxy"])
+            k = c.index
+            sess = c.sessions
+            fm = [x for s in sess for x in (s.probe_start.fm_proxy, s.probe_end.fm_proxy)]
+            fm.append(c.post.fm_proxy)
             probe = np.arange(2 * len(sess) + 1)
             day = (probe // 2) * gap + (probe % 2) * _HOUR  # a session's end probe an hour after its start
-            label = f"patient {k} ({c['patient']})"
+            label = f"patient {k} ({c.patient})"
             patient_line = rr.SeriesLines(names=[label], colors=[[150, 150, 150, 255]], widths=[0.75])
-            for what, values in (("fm_proxy", fm), ("change", np.asarray(fm) - c["baseline"]["fm_proxy"])):
+            for what, values in (("fm_proxy", fm), ("change", np.asarray(fm) - c.baseline.fm_proxy)):
                 rec.log(f"/trial/{key}/{what}/{k:03d}", patient_line, static=True)
                 send(f"/trial/{key}/{what}/{k:03d}", probe, day, values)
             ends = 2 * np.arange(len(sess)) + 1
             rec.log(f"/trial/{key}/dose/{k:03d}", rr.SeriesLines(names=[label]), static=True)
-            send(f"/trial/{key}/dose/{k:03d}", ends, day[ends], [s["active_repetitions"] for s in sess])
+            send(f"/trial/{key}/dose/{k:03d}", ends, day[ends], [s.counts.active_repetitions for s in sess])
             rec.log(f"/trial/{key}/strength/{k:03d}", rr.SeriesLines(names=[f"{label} shoulder", f"{label} elbow"]),
                     static=True)  # fmt: skip
-            send(f"/trial/{key}/strength/{k:03d}", ends, day[ends], [s["strength"] for s in sess])
-            who = f"{name} patient {k} ({c['patient']})"
+            send(f"/trial/{key}/strength/{k:03d}", ends, day[ends], [s.strength for s in sess])
+            who = f"{name} patient {k} ({c.patient})"
             for s, x in enumerate(sess):
-                fm0, fm1 = x["probe_start"]["fm_proxy"], x["probe_end"]["fm_proxy"]
+                fm0, fm1 = x.probe_start.fm_proxy, x.probe_end.fm_proxy
                 text = (
                     f"{who} session {s + 1}: probe FM {fm0:.1f} -> {fm1:.1f}, "
-                    f"{x['active_repetitions']:.0f} active repetitions, {x['safety_stops']} safety stops"
+                    f"{x.counts.active_repetitions:.0f} active repetitions, {x.counts.safety_stops} safety stops"
                 )
                 events.append((2 * s + 1, float(day[2 * s + 1]), text))
-            text = f"{who} post-course probe FM {c['post']['fm_proxy']:.1f} (endpoint {c['endpoint']:+.2f})"
+            text = f"{who} post-course probe FM {c.post.fm_proxy:.1f} (endpoint {c.endpoint:+.2f})"
             events.append((2 * S, S * gap, text))
         writer.flush()  # this policy's series are on disk (and fd 2 given back)
         done[0] += 1

@@ -18,7 +18,7 @@ import itertools
 import json
 import math
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -32,6 +32,7 @@ from sims.trial.config import TrialConfig
 from sims.trial.endpoints import endpoint
 from sims.trial.plan import PLAN_FILE, plan_digest
 from sims.trial.policies import course_key, policy_key
+from sims.trial.results import CourseResult, CourseTotals
 from sims.trial.robust import SIGN_FLIP_SHARE
 from sims.trial.robust_report import robust_section, robust_summary
 from sims.trial.stats import interval, paired_difference, spread
@@ -44,7 +45,7 @@ __all__ = [
     "write_report",
 ]
 
-Courses = Mapping[str, Sequence[Mapping[str, Any] | None]]
+Courses = Mapping[str, Sequence[CourseResult | None]]
 
 
 def assessment_labels(sessions: int) -> list[str]:
@@ -52,47 +53,36 @@ def assessment_labels(sessions: int) -> list[str]:
     return ["baseline"] + [f"session {s + 1}" for s in range(1, sessions)] + ["post"]
 
 
-def _rested_fm(course: Mapping[str, Any]) -> list[float]:
-    """FM proxy at the start of every session and at the post-course probe."""
-    return [s["probe_start"]["fm_proxy"] for s in course["sessions"]] + [course["post"]["fm_proxy"]]
-
-
-def recovery_curve(per: Sequence[Mapping[str, Any] | None]) -> list[dict[str, Any]]:
+def recovery_curve(per: Sequence[CourseResult | None]) -> list[dict[str, Any]]:
     """Mean change from baseline (95 % t interval) at each rested assessment, over the finished courses."""
-    rows = [np.asarray(_rested_fm(c)) - c["baseline"]["fm_proxy"] for c in per if c is not None]
+    rows = [np.asarray(c.rested_fm_proxy()) - c.baseline.fm_proxy for c in per if c is not None]
     if not rows:
         return []
     arr = np.vstack(rows)
     return [interval(arr[:, j].tolist()).as_dict() for j in range(arr.shape[1])]
 
 
-def _end_curve(per: Sequence[Mapping[str, Any] | None]) -> list[dict[str, Any]]:
-    rows = [[s["probe_end"]["fm_proxy"] - c["baseline"]["fm_proxy"] for s in c["sessions"]] for c in per if c]
+def _end_curve(per: Sequence[CourseResult | None]) -> list[dict[str, Any]]:
+    rows = [[s.probe_end.fm_proxy - c.baseline.fm_proxy for s in c.sessions] for c in per if c]
     if not rows:
         return []
     arr = np.asarray(rows)
     return [interval(arr[:, j].tolist()).as_dict() for j in range(arr.shape[1])]
 
 
-def _total(per: Sequence[Mapping[str, Any] | None], key: str) -> list[float | None]:
-    return [None if c is None else float(c["totals"][key]) for c in per]
+def _total(per: Sequence[CourseResult | None], value: Callable[[CourseTotals], float]) -> list[float | None]:
+    return [None if c is None else float(value(c.totals)) for c in per]
 
 
-def _fm_ue(per: Sequence[Mapping[str, Any] | None], key: str) -> list[float | None]:
-    return [None if c is None else float(c[key]) for c in per]
+def _fm_ue(per: Sequence[CourseResult | None], key: str) -> list[float | None]:
+    return [None if c is None else float(getattr(c, key)) for c in per]
 
 
-def _policy_report(name: str, per: Sequence[Mapping[str, Any] | None], describe: Any) -> dict[str, Any]:
-    endpoint = [None if c is None else float(c["endpoint"]) for c in per]
-    controllers: Counter[str] = Counter()
-    slots = 0
-    for c in per:
-        if c is None:
-            continue
-        for b in c["blocks"]:
-            slots += 1
-            controllers["rest" if b["action"] == "rest" else f"{b['controller']}/{b['strategy']}"] += 1
-    stops = [c["totals"]["safety_stops"] for c in per if c is not None]
+def _policy_report(name: str, per: Sequence[CourseResult | None], describe: Any) -> dict[str, Any]:
+    endpoint = [None if c is None else float(c.endpoint) for c in per]
+    controllers: Counter[str] = Counter(b.label for c in per if c is not None for b in c.blocks)
+    slots = sum(controllers.values())
+    stops = [c.totals.counts.safety_stops for c in per if c is not None]
     return {
         "key": policy_key(name),
         "describe": describe,
@@ -106,42 +96,42 @@ def _policy_report(name: str, per: Sequence[Mapping[str, Any] | None], describe:
             None
             if c is None
             else {
-                "index": c["index"],
-                "patient": c["patient"],
-                "endpoint": c["endpoint"],
-                "baseline": c["baseline"]["fm_proxy"],
-                "post": c["post"]["fm_proxy"],
-                "baseline_nihss": c["baseline"]["nihss_motor_arm"],
-                "post_nihss": c["post"]["nihss_motor_arm"],
-                "fm_ue_baseline": c["fm_ue_baseline"],
-                "fm_ue_post": c["fm_ue_post"],
-                "fm_ue_change": c["fm_ue_change"],
-                "trajectory": _rested_fm(c),
-                "active_repetitions": c["totals"]["active_repetitions"],
-                "active_minutes": c["totals"]["active_minutes"],
-                "practice_blocks": c["totals"]["practice_blocks"],
-                "rests": c["totals"]["rests"],
-                "safety_stops": c["totals"]["safety_stops"],
-                "diverged": c["totals"]["diverged"],
-                "mean_fatigue": c["totals"]["mean_fatigue"],
-                "final_strength": c["totals"]["final_strength"],
+                "index": c.index,
+                "patient": c.patient,
+                "endpoint": c.endpoint,
+                "baseline": c.baseline.fm_proxy,
+                "post": c.post.fm_proxy,
+                "baseline_nihss": c.baseline.nihss_motor_arm,
+                "post_nihss": c.post.nihss_motor_arm,
+                "fm_ue_baseline": c.fm_ue_baseline,
+                "fm_ue_post": c.fm_ue_post,
+                "fm_ue_change": c.fm_ue_change,
+                "trajectory": c.rested_fm_proxy(),
+                "active_repetitions": c.totals.counts.active_repetitions,
+                "active_minutes": c.totals.active_minutes,
+                "practice_blocks": c.totals.counts.practice_blocks,
+                "rests": c.totals.counts.rests,
+                "safety_stops": c.totals.counts.safety_stops,
+                "diverged": c.totals.counts.diverged,
+                "mean_fatigue": c.totals.mean_fatigue,
+                "final_strength": list(c.totals.final_strength),
             }
             for c in per
         ],
         "curve": recovery_curve(per),
         "end_of_session": _end_curve(per),
         "dose": {
-            "active_repetitions": spread(_total(per, "active_repetitions")).as_dict(),
-            "active_minutes": spread(_total(per, "active_minutes")).as_dict(),
-            "practice_blocks": spread(_total(per, "practice_blocks")).as_dict(),
-            "rests": spread(_total(per, "rests")).as_dict(),
+            "active_repetitions": spread(_total(per, lambda t: t.counts.active_repetitions)).as_dict(),
+            "active_minutes": spread(_total(per, lambda t: t.active_minutes)).as_dict(),
+            "practice_blocks": spread(_total(per, lambda t: t.counts.practice_blocks)).as_dict(),
+            "rests": spread(_total(per, lambda t: t.counts.rests)).as_dict(),
         },
         "fatigue": {
-            "mean": spread(_total(per, "mean_fatigue")).as_dict(),
-            "max": spread(_total(per, "max_fatigue")).as_dict(),
+            "mean": spread(_total(per, lambda t: t.mean_fatigue)).as_dict(),
+            "max": spread(_total(per, lambda t: t.max_fatigue)).as_dict(),
         },
         "safety_stops": {"total": int(sum(stops)), "per_patient": spread(stops).as_dict()},
-        "diverged": int(sum(c["totals"]["diverged"] for c in per if c is not None)),
+        "diverged": int(sum(c.totals.counts.diverged for c in per if c is not None)),
         "actions": {k: v / slots for k, v in sorted(controllers.items())} if slots else {},
     }
 
@@ -167,7 +157,7 @@ def _flow(
             "lost_to_simulation_failure": lost,
             "not_run": len(per) - done - lost,
             "analysed": done,
-            "diverged_blocks": int(sum(c["totals"]["diverged"] for c in per if c is not None)),
+            "diverged_blocks": int(sum(c.totals.counts.diverged for c in per if c is not None)),
         }
     return {
         "enrolled": config.cohort_size,
@@ -418,14 +408,14 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
     rows = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.1 * rows + 0.6), sharey=True, squeeze=False,
                              constrained_layout=True)  # fmt: skip
-    presets = _preset_order({c["patient"].split("#")[0] for per in courses.values() for c in per if c})
+    presets = _preset_order({c.preset for per in courses.values() for c in per if c})
     pcolor = {p: _PRESET_COLORS[i % len(_PRESET_COLORS)] for i, p in enumerate(presets)}
     for ax, name in zip(axes.ravel(), names, strict=False):
         for c in courses[name]:
             if c is None:
                 continue
-            fm = np.asarray(_rested_fm(c)) - c["baseline"]["fm_proxy"]
-            ax.plot(x, fm, "-", color=pcolor[c["patient"].split("#")[0]], lw=1.1, alpha=0.85)
+            fm = np.asarray(c.rested_fm_proxy()) - c.baseline.fm_proxy
+            ax.plot(x, fm, "-", color=pcolor[c.preset], lw=1.1, alpha=0.85)
         ax.axhline(0, color="0.5", lw=0.6)
         ax.set_title(label[name], fontsize=9)
         ax.set_xticks(x, labels, fontsize=8, **tick_rot)
@@ -444,7 +434,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
     # 3. gain against dose: hollow markers, largest first, so coinciding points stay visible
     fig, ax = plt.subplots(figsize=(8.5, 4.6), constrained_layout=True)
     for i, name in enumerate(names):
-        pts = [(c["totals"]["active_repetitions"], c["endpoint"]) for c in courses[name] if c is not None]
+        pts = [(c.totals.counts.active_repetitions, c.endpoint) for c in courses[name] if c is not None]
         if pts:
             d, g = np.array(pts).T
             size = 110 - 80 * i / max(len(names) - 1, 1)
@@ -509,13 +499,13 @@ def write_report(
     describe = {}
     for name in names:
         done = [c for c in courses[name] if c is not None]
-        describe[name] = done[0].get("describe") if done else None
+        describe[name] = done[0].describe if done else None
     policies = {name: _policy_report(name, courses[name], describe[name]) for name in names}
     comparisons = []
     mcid = fm_ue_mcid(chronic=True)
     for i, (a, b) in enumerate(itertools.combinations(names, 2)):
-        ea = [None if c is None else c["endpoint"] for c in courses[a]]
-        eb = [None if c is None else c["endpoint"] for c in courses[b]]
+        ea = [None if c is None else c.endpoint for c in courses[a]]
+        eb = [None if c is None else c.endpoint for c in courses[b]]
         row = paired_difference(a, ea, b, eb, seed=config.seed + i).as_dict()
         try:
             row["fm_ue_ancova"] = ancova(
@@ -573,11 +563,11 @@ def write_report(
             "courses_run": courses_run,
             "failed": failed,
             "wall_seconds": wall_seconds,
-            "cpu_seconds": float(sum(c["cpu_seconds"] for c in done)),
-            "blocks_simulated": int(sum(c["totals"]["practice_blocks"] + c["totals"]["diverged"] for c in done)),
-            "probes": int(sum(2 * len(c["sessions"]) + 1 for c in done)),
+            "cpu_seconds": float(sum(c.cpu_seconds for c in done)),
+            "blocks_simulated": int(sum(c.totals.counts.practice_blocks + c.totals.counts.diverged for c in done)),
+            "probes": int(sum(2 * len(c.sessions) + 1 for c in done)),
             "timing": {
-                k: float(sum(c["timing"][k] for c in done))
+                k: float(sum(c.timing[k] for c in done))
                 for k in ("blocks", "rests", "probes", "dose", "recovery", "abstraction")
             },
         },

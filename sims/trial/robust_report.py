@@ -26,6 +26,7 @@ from typing import Any, Final
 
 from low_layer.outcomes.fugl_meyer import fm_ue_mcid
 from sims.trial.config import TrialConfig
+from sims.trial.results import CourseResult
 from sims.trial.robust import CONFIDENT, SIGN_FLIP_SHARE, RobustError, conclusion_words, robust_comparison
 
 __all__ = ["PHASES", "phase", "recommendations", "robust_comparisons", "robust_section", "robust_summary"]
@@ -33,7 +34,7 @@ __all__ = ["PHASES", "phase", "recommendations", "robust_comparisons", "robust_s
 #: Phases after stroke (Bernhardt et al. 2017): name and the first day of each.
 PHASES: Final = (("acute", 0.0), ("early subacute", 7.0), ("late subacute", 90.0), ("chronic", 180.0))
 
-Course = Mapping[str, Any]
+Course = CourseResult
 
 
 def phase(days: float) -> str:
@@ -50,8 +51,8 @@ def _mcid(phases: set[str]) -> float:
 
 
 def _traits(course: Course) -> dict[str, str]:
-    days = course["sessions"][0]["days_since_stroke"]
-    return {"severity": str(course["patient"]).split("#")[0], "time since stroke": phase(days)}
+    days = course.sessions[0].days_since_stroke
+    return {"severity": course.preset, "time since stroke": phase(days)}
 
 
 class _Cohort:
@@ -67,7 +68,7 @@ class _Cohort:
 
     def endpoint(self, name: str, j: int) -> float | None:
         c = self.courses[name][j]
-        return None if c is None else float(c["endpoint"])
+        return None if c is None else float(c.endpoint)
 
     def diff(self, a: str, b: str, j: int) -> float | None:
         x, y = self.endpoint(a, j), self.endpoint(b, j)

@@ -50,6 +50,7 @@ from sims.trial.plan import PLAN_FILE, analysis_plan, plan_digest
 from sims.trial.policies import TrialPolicy, course_key, parse_policy, policy_file, policy_key
 from sims.trial.recording import write_trial_recording
 from sims.trial.report import write_report
+from sims.trial.results import CourseGroupResult, CourseResult
 
 __all__ = ["TrialResult", "course_key", "iter_tasks", "make_tasks", "run_trial", "trial_cohort", "trial_patient"]
 
@@ -147,7 +148,7 @@ def iter_tasks(
     config: TrialConfig,
     batch: int = 1,
     policies: Mapping[str, TrialPolicy] | None = None,
-    course_fn: Callable[[CourseTask], dict[str, Any]] = run_course,
+    course_fn: Callable[[CourseTask], CourseResult] = run_course,
 ) -> Iterator[Task]:
     """One task per (patient, policy) course, patient-major (so that early results are paired), lazily.
 
@@ -183,14 +184,13 @@ def make_tasks(config: TrialConfig, batch: int = 1, policies: Mapping[str, Trial
     return list(iter_tasks(config, batch, policies))
 
 
-def _collect(store: ResultStore, config: TrialConfig, batch: int) -> dict[str, list[dict[str, Any] | None]]:
+def _collect(store: ResultStore, config: TrialConfig, batch: int) -> dict[str, list[CourseResult | None]]:
     """Per policy, the course results in patient order (None where a course or its group failed)."""
-    found: dict[tuple[str, int], dict[str, Any]] = {}
+    found: dict[tuple[str, int], CourseResult] = {}
     for key, courses in _layout(config, batch):
         if not store.done(key):
             continue
-        result = store.load(key)
-        results = result["courses"] if batch > 1 else [result]
+        results = store.load(key, CourseGroupResult).courses if batch > 1 else (store.load(key, CourseResult),)
         for course, res in zip(courses, results, strict=True):
             found[course] = res
     return {name: [found.get((name, k)) for k in range(config.cohort_size)] for name in config.policies}
@@ -207,7 +207,7 @@ class TrialResult:
     outcomes : list of TaskOutcome
         One per course: ``ok``, ``skipped`` (finished in an earlier run) or ``failed`` (with
         ``batch > 1``, each course of a group has the group's outcome, keyed by the course).
-    courses : dict of str to list of (dict or None)
+    courses : dict of str to list of (CourseResult or None)
         Per policy, the course results in patient order (None for a course that failed).
     report : dict
         The content of ``trial.json``.
@@ -217,7 +217,7 @@ class TrialResult:
     directory: Path
     config: TrialConfig
     outcomes: list[TaskOutcome]
-    courses: dict[str, list[dict[str, Any] | None]]
+    courses: dict[str, list[CourseResult | None]]
     report: dict[str, Any]
     recording: Path | None
 
@@ -237,7 +237,7 @@ def run_trial(
     record: bool = True,
     plots: bool = True,
     on_event: Callable[[str], None] | None = None,
-    course_fn: Callable[[CourseTask], dict[str, Any]] = run_course,
+    course_fn: Callable[[CourseTask], CourseResult] = run_course,
     batch: int = 1,
     policies: Mapping[str, TrialPolicy] | None = None,
 ) -> TrialResult:

@@ -83,7 +83,7 @@ def test_a_trial_course_rates_rests_and_blocks_with_the_clinical_abstraction():
     policy = ClinicalTrialPolicy(pairs, STRATEGIES, CONTROLLERS, "centralized", "test")
     cfg = TrialConfig(patients=2, sessions=1, blocks=3, block_duration=3.0, policies=("x",), rest_between_blocks=5.0)
     out = run_course(CourseTask(cfg, "x", policy, 0, PATIENTS["moderate"], RecoveryParams()))
-    rows = out["blocks"]
-    assert [r["action"] for r in rows] == ["rest", "practice", "rest"]
-    imp = impairment_from_fm(out["sessions"][0]["probe_start"]["fm_proxy"])
-    assert rows[1]["controller"] == "transparent" and rows[1]["abstract_state"][1] // 3 == imp
+    rows = out.blocks
+    assert [r.action for r in rows] == ["rest", "practice", "rest"]
+    imp = impairment_from_fm(out.sessions[0].probe_start.fm_proxy)
+    assert rows[1].controller == "transparent" and rows[1].detail.abstract_state[1] // 3 == imp

@@ -4,6 +4,7 @@ protocol), the CLI."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -19,8 +20,10 @@ from sims.replication.calibration import calibrate
 from sims.replication.course import ReplicationError, replication_steps
 from sims.replication.population import candidate, preset_between
 from sims.replication.protocol import ProtocolError, Published, load_protocol, shipped_protocols
+from sims.replication.results import Assessment, PatientCourse
 from sims.replication.runner import ReplicationConfig, iter_tasks, run_replication
 from sims.replication.therapy import PRACTICE_SHARE, policy_name, session_practice
+from sims.trial.results import ProbeSummary
 
 pytestmark = [pytest.mark.filterwarnings("ignore::ResourceWarning")]
 
@@ -175,9 +178,14 @@ def test_a_patient_between_the_presets_takes_the_nearest_spasticity() -> None:
 # --- analysis on known numbers -----------------------------------------------------------------------
 
 
-def fake(arm: str, base: list[float], follow: list[float]) -> list[dict[str, Any]]:
-    return [{"arm": arm, "fm_ue_baseline": b, "assessments": [{"week": 1.0, "fm_ue": f}]}
-            for b, f in zip(base, follow, strict=True)]  # fmt: skip
+_PROBE = ProbeSummary("3d", 30.0, {}, 30.0, 2, (0.5,), ())
+
+
+def fake(arm: str, base: list[float], follow: list[float], week: float = 1.0) -> list[PatientCourse]:
+    """Patients of ``arm`` with these rated baseline and follow-up FM-UE (only what the analysis reads)."""
+    return [PatientCourse("tiny", arm, "none", j, f"tiny:{arm}#{j}", 1, 200.0, (0.5, 0.5), False, _PROBE, b,  # type: ignore[arg-type]
+                          (Assessment(week, 7.0 * week, f, f, f - b, f, 200.0 + 7.0 * week),))  # type: ignore[arg-type]
+            for j, (b, f) in enumerate(zip(base, follow, strict=True))]  # fmt: skip
 
 
 def test_a_contrast_is_the_ancova_difference_with_its_se_scaled_to_the_published_n(tmp_path: Path) -> None:
@@ -201,8 +209,7 @@ def test_a_contrast_is_the_ancova_difference_with_its_se_scaled_to_the_published
 def test_an_arm_change_is_the_mean_change_with_its_se() -> None:
     p = load_protocol("lo2010")
     row = Published(("robot",), 12.0, "fm_ue", 3.0, (1.0, 5.0), None, None, "made up")
-    courses = {"robot": [{"fm_ue_baseline": 20.0, "assessments": [{"week": 12.0, "fm_ue": 20.0 + d}]}
-                         for d in (1.0, 2.0, 3.0, 4.0, 5.0)]}  # fmt: skip
+    courses = {"robot": fake("robot", [20.0] * 5, [20.0 + d for d in (1.0, 2.0, 3.0, 4.0, 5.0)], week=12.0)}
     res = compare_row(row, p, courses)
     sd = float(np.std([1, 2, 3, 4, 5], ddof=1))
     assert res["simulated"]["value"] == 3.0
@@ -225,15 +232,15 @@ def test_a_course_keeps_the_calendar_screens_on_inclusion_and_is_reproducible(tm
     assert [t.key for t in tasks] == ["tiny/robot/0000", "tiny/control/0000", "tiny/robot/0001", "tiny/control/0001"]
     out = [t.fn(t.payload) for t in tasks]
     again = tasks[0].fn(tasks[0].payload)
-    strip = ("timing", "seconds")
-    assert {k: v for k, v in again.items() if k not in strip} == {k: v for k, v in out[0].items() if k not in strip}
+    assert dataclasses.replace(again, timing={}, seconds=0.0) == dataclasses.replace(out[0], timing={}, seconds=0.0)
     robot, control = out[0], out[1]
-    assert [s["day"] for s in robot["sessions"]] == pytest.approx([0.0, 7 / 3])
-    assert control["sessions"] == [] and [a["week"] for a in control["assessments"]] == [1.0]
-    assert robot["patient"] != control["patient"]  # a parallel-group trial: each arm its own patients
+    assert [s.day for s in robot.sessions] == pytest.approx([0.0, 7 / 3])
+    assert control.sessions == () and [a.week for a in control.assessments] == [1.0]
+    assert robot.patient != control.patient  # a parallel-group trial: each arm its own patients
     for c in out:
-        assert 5 <= c["fm_ue_baseline"] <= 60 and c["screened"] >= 1
-        assert c["assessments"][0]["fm_ue_change"] == c["assessments"][0]["fm_ue"] - c["fm_ue_baseline"]
+        assert 5 <= c.fm_ue_baseline <= 60 and c.screened >= 1
+        assert c.assessments[0].fm_ue_change == c.assessments[0].fm_ue - c.fm_ue_baseline
+        assert PatientCourse.from_json(json.loads(json.dumps(c.to_json()))) == c  # the file reads back whole
 
 
 def test_an_inclusion_range_the_model_cannot_meet_fails_with_a_clear_message(

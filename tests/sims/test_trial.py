@@ -36,6 +36,7 @@ from sims.trial.policies import (
     policy_key,
 )
 from sims.trial.recording import read_trial_recording
+from sims.trial.results import CourseResult
 from sims.trial.runner import course_key, make_tasks, trial_cohort
 from sims.trial.stats import interval, paired_difference, paired_sample_size
 
@@ -55,8 +56,9 @@ def tiny(**kw: Any) -> TrialConfig:
     return TrialConfig(**(base | kw))
 
 
-def strip(course: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in course.items() if k not in TIMING_KEYS}
+def strip(course: CourseResult | dict[str, Any]) -> dict[str, Any]:
+    data = course.to_json() if isinstance(course, CourseResult) else course
+    return {k: v for k, v in data.items() if k not in TIMING_KEYS}
 
 
 @pytest.fixture(scope="module")
@@ -207,7 +209,7 @@ def test_every_policy_meets_the_same_patient_with_the_same_seeds(courses):
     patients = {t.payload.patient for t in tasks.values()}
     recoveries = {t.payload.recovery for t in tasks.values()}
     assert len(patients) == 1 and len(recoveries) == 1  # same body, impairment and recovery parameters
-    baselines = [c["baseline"] for c in done.values()]
+    baselines = [c.baseline for c in done.values()]
     assert all(b == baselines[0] for b in baselines)  # the baseline probe is the same probe
     assert trial_cohort(cfg)[1] == trial_cohort(tiny(patients=5))[1]  # patient k does not depend on the size
     assert course_seed(cfg, 1, 0, 1, 0) != course_seed(cfg, 1, 0, 0, 0)
@@ -218,39 +220,39 @@ def test_none_shows_only_spontaneous_change(courses):
     cfg, tasks, done = courses
     c = done["none"]
     patient = tasks["none"].payload.patient
-    assert c["blocks"] == [] and c["totals"]["practice_blocks"] == 0 and c["totals"]["active_repetitions"] == 0
-    assert c["totals"]["final_recovered"] == [0.0, 0.0]
-    assert c["totals"]["final_strength"] == list(patient.strength)
-    assert all(s["strength"] == list(patient.strength) for s in c["sessions"])
+    assert c.blocks == () and c.totals.counts.practice_blocks == 0 and c.totals.counts.active_repetitions == 0
+    assert c.totals.final_recovered == (0.0, 0.0)
+    assert c.totals.final_strength == tuple(patient.strength)
+    assert all(s.strength == tuple(patient.strength) for s in c.sessions)
     # the change is exactly the measurement noise of two probes of the unchanged patient
     from low_layer.probe import run_probe
 
     post = run_probe(patient, None, course_seed(cfg, 1, cfg.sessions, 0, 4)).fm_proxy
-    assert c["post"]["fm_proxy"] == post
-    assert c["endpoint"] == pytest.approx(post - c["baseline"]["fm_proxy"])
-    assert abs(c["endpoint"]) < 2.0  # a few tenths of a point: probe-to-probe variability
+    assert c.post.fm_proxy == post
+    assert c.endpoint == pytest.approx(post - c.baseline.fm_proxy)
+    assert abs(c.endpoint) < 2.0  # a few tenths of a point: probe-to-probe variability
 
 
 def test_active_practice_carries_recovery_across_blocks_and_sessions(courses):
     cfg, tasks, done = courses
     active, passive = done["fixed:assist_as_needed,active"], done["fixed:assist_as_needed,passive"]
-    by_session = [[b["recovered"] for b in active["blocks"] if b["session"] == s] for s in range(cfg.sessions)]
+    by_session = [[b.recovered for b in active.blocks if b.session == s] for s in range(cfg.sessions)]
     for rec in by_session:  # every active block adds to the recovered fraction
         assert rec[0] > 0 and all(r1 > r0 for r0, r1 in zip(rec[:-1], rec[1:], strict=False))
-    s0, s1 = active["sessions"]
-    assert s0["recovered"] and np.mean(s0["recovered"]) == pytest.approx(by_session[0][-1])
+    s0, s1 = active.sessions
+    assert s0.recovered and np.mean(s0.recovered) == pytest.approx(by_session[0][-1])
     # the second session starts from what the first kept: after its first block it is past the first
     # session's first block (retention), though part of the first session's gain was lost overnight
-    first_block_s2 = [b for b in active["blocks"] if b["session"] == 1][0]
-    assert first_block_s2["recovered"] > by_session[0][0]
-    assert all(x > y for x, y in zip(s1["strength"], tasks["none"].payload.patient.strength, strict=True))
+    first_block_s2 = [b for b in active.blocks if b.session == 1][0]
+    assert first_block_s2.recovered > by_session[0][0]
+    assert all(x > y for x, y in zip(s1.strength, tasks["none"].payload.patient.strength, strict=True))
     # a limp arm moved by the robot is not practice
-    assert passive["totals"]["active_repetitions"] == 0 and passive["totals"]["final_recovered"] == [0.0, 0.0]
+    assert passive.totals.counts.active_repetitions == 0 and passive.totals.final_recovered == (0.0, 0.0)
     # fatigue fully recovered between sessions: the second session's first block starts fresh
-    assert first_block_s2["fatigue_before"] < 1e-6
+    assert first_block_s2.fatigue_before < 1e-6
     # supported rests between blocks
-    assert all(b["fatigue_before"] <= 1.0 for b in active["blocks"])
-    assert sum(1 for b in active["blocks"] if b["action"] == "practice") == cfg.sessions * cfg.blocks
+    assert all(b.fatigue_before <= 1.0 for b in active.blocks)
+    assert sum(1 for b in active.blocks if b.action == "practice") == cfg.sessions * cfg.blocks
 
 
 # -- the whole trial: report, recording, engines, resume, CLI ---------------------------------------
@@ -296,8 +298,8 @@ def test_run_trial_report_plots_and_recording(tmp_path):
         for k, course in enumerate(res.courses[name]):
             assert course is not None
             got = back[(back.policy == policy_key(name)) & (back.patient == k)].fm_proxy.tolist()
-            want = [x for s in course["sessions"] for x in (s["probe_start"]["fm_proxy"], s["probe_end"]["fm_proxy"])]
-            assert got == want + [course["post"]["fm_proxy"]]
+            want = [x for s in course.sessions for x in (s.probe_start.fm_proxy, s.probe_end.fm_proxy)]
+            assert got == want + [course.post.fm_proxy]
     assert report["policies"]["none"]["dose"]["active_repetitions"]["mean"] == 0.0
     with pytest.raises(TrialError, match="--resume"):
         run_trial(cfg, tmp_path, progress=False)
@@ -308,7 +310,7 @@ def test_run_trial_report_plots_and_recording(tmp_path):
 
 
 def test_failed_course_is_reported_and_the_others_kept(tmp_path):
-    def flaky(task: CourseTask) -> dict[str, Any]:
+    def flaky(task: CourseTask) -> CourseResult:
         if task.policy_name == "heuristic" and task.index == 0:
             raise RuntimeError("worker lost")
         return run_course(task)

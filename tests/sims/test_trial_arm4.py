@@ -25,11 +25,11 @@ def test_a_trial_runs_on_arm4_and_says_so(trial):
     courses = res.courses["fixed:assist_as_needed,active"]
     assert len(courses) == 2
     for c in courses:
-        base = c["baseline"]
+        base = c.baseline
         # the 3D probe's own items are the measurement: ten 0/1/2 items, the work-area ratio beside them
-        assert len(base["fm_ue_items"]) == 10 and set(base["fm_ue_items"].values()) <= {0, 1, 2}
-        assert 0.0 <= base["fm_ue_true"] <= 66.0 and 0.0 < base["work_area_ratio"] <= 1.5
-        assert c["totals"]["practice_blocks"] == 1 and len(c["sessions"][0]["strength"]) == 2
+        assert base.kind == "3d" and len(base.fm_ue_items) == 10 and set(base.fm_ue_items.values()) <= {0, 1, 2}
+        assert 0.0 <= base.fm_ue_true <= 66.0 and 0.0 < base.work_area_ratio <= 1.5
+        assert c.totals.counts.practice_blocks == 1 and len(c.sessions[0].strength) == 2
 
 
 def test_a_planar_trial_keeps_its_manifest_without_an_arm():

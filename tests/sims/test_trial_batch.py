@@ -11,6 +11,7 @@ import pytest
 from sims.designs import DESIGNS
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import run_course, run_course_group
+from sims.trial.results import CourseResult
 from sims.trial.runner import make_tasks, run_trial
 
 pytestmark = [
@@ -22,8 +23,8 @@ pytestmark = [
 TIMING_KEYS = ("timing", "seconds", "cpu_seconds")
 
 
-def _strip(course: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in course.items() if k not in TIMING_KEYS}
+def _strip(course: CourseResult) -> dict[str, Any]:
+    return {k: v for k, v in course.to_json().items() if k not in TIMING_KEYS}
 
 
 def _config() -> TrialConfig:
@@ -37,7 +38,7 @@ def _config() -> TrialConfig:
 def test_course_group_equals_courses_one_by_one() -> None:
     payloads = [t.payload for t in make_tasks(_config())]
     alone = [run_course(p) for p in payloads]
-    together = run_course_group(payloads)["courses"]
+    together = run_course_group(payloads).courses
     assert [_strip(c) for c in together] == [_strip(c) for c in alone]
 
 

@@ -40,7 +40,7 @@ def test_subacute_patients_without_therapy_recover_and_chronic_ones_do_not() -> 
         for k in range(2):
             patient, recovery = trial_patient(cfg, k)
             course = run_course(CourseTask(cfg, "none", NoTherapy(), k, patient, recovery))
-            gains.append(course["post"]["fm_ue_true"] - course["baseline"]["fm_ue_true"])
+            gains.append(course.post.fm_ue_true - course.baseline.fm_ue_true)
         out[name] = gains
     assert min(out["subacute"]) > 1.0, out  # six weeks of spontaneous recovery, a few weeks after the stroke
     assert max(abs(g) for g in out["chronic"]) < 2.46, out  # within the FM-UE's SEM (the card's 2.46)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from course_values import course as made_up_course
 
 from sims.cli.main import main
 from sims.trial.config import TrialConfig, TrialError
@@ -28,8 +29,7 @@ def _tiny(**kw: Any) -> TrialConfig:
 def test_the_built_in_endpoints_and_the_default():
     assert DEFAULT_ENDPOINT == "fm_proxy_change" == TrialConfig().endpoint
     assert set(ENDPOINTS) >= {"fm_proxy_change", "fm_ue_true_change", "fm_ue_change"}
-    course = {"baseline": {"fm_proxy": 40.0, "fm_ue_true": 38.5}, "post": {"fm_proxy": 41.5, "fm_ue_true": 39.0},
-              "fm_ue_baseline": 37, "fm_ue_post": 41}  # fmt: skip
+    course = made_up_course(rested=(40.0, 41.5), true=(38.5, 39.0), fm_ue=(37, 41))
     assert endpoint("fm_proxy_change").value(course) == 1.5
     assert endpoint("fm_ue_true_change").value(course) == 0.5
     assert endpoint("fm_ue_change").value(course) == 4.0
@@ -58,7 +58,7 @@ def test_a_trial_reports_the_endpoint_it_was_given(tmp_path: Path):
     assert report["analysis_plan"]["plan"]["primary_endpoint"]["name"] == "fm_ue_true_change"
     for courses in res.courses.values():
         for c in courses:
-            assert c["endpoint"] == pytest.approx(c["post"]["fm_ue_true"] - c["baseline"]["fm_ue_true"])
+            assert c.endpoint == pytest.approx(c.post.fm_ue_true - c.baseline.fm_ue_true)
     assert "| policy | endpoint (error-free FM-UE points) |" in (out / "summary.md").read_text()
     # resuming it under another endpoint is refused: the endpoint is part of the config
     with pytest.raises(TrialError, match="endpoint"):

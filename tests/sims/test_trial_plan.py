@@ -35,7 +35,7 @@ def test_the_plan_is_on_disk_before_the_first_course_and_in_the_report(tmp_path:
     out = tmp_path / "t"
     seen: list[str] = []
 
-    def watching(task: CourseTask) -> dict[str, Any]:
+    def watching(task: CourseTask) -> Any:
         plan_file = out / PLAN_FILE
         assert plan_file.is_file(), "a course ran before the analysis plan was written"
         manifest = json.loads((out / "manifest.json").read_text())
@@ -76,7 +76,7 @@ def test_a_resume_under_another_plan_is_refused_before_any_work(tmp_path: Path) 
 
 
 def test_the_flow_counts_losses_and_the_mcse_is_sd_over_root_n(tmp_path: Path) -> None:
-    def flaky(task: CourseTask) -> dict[str, Any]:
+    def flaky(task: CourseTask) -> Any:
         if task.policy_name == "heuristic" and task.index == 1:
             raise RuntimeError("worker lost")
         return run_course(task)

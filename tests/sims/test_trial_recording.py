@@ -39,8 +39,8 @@ def _probes(res):
     out = {}
     for name in res.config.policies:
         for k, c in enumerate(res.courses[name]):
-            fm = [x for s in c["sessions"] for x in (s["probe_start"]["fm_proxy"], s["probe_end"]["fm_proxy"])]
-            out[(policy_key(name), k)] = [*fm, c["post"]["fm_proxy"]]
+            fm = [x for s in c.sessions for x in (s.probe_start.fm_proxy, s.probe_end.fm_proxy)]
+            out[(policy_key(name), k)] = [*fm, c.post.fm_proxy]
     return out
 
 

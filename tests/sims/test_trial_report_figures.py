@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 
@@ -12,6 +11,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+from course_values import course as made_up_course
 from figure_checks import assert_legible, saved_figures  # noqa: F401  (the fixture "saved")
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
@@ -21,6 +21,7 @@ from sims.trial.config import TrialConfig
 from sims.trial.policies import policy_key
 from sims.trial.recording import _rgba, write_trial_recording
 from sims.trial.report import policy_colors, short_labels, write_report
+from sims.trial.results import CourseResult
 from sims.trial.stats import spread
 
 POLICIES = ("heuristic", "fixed:assist_as_needed,active", "none", "sims/data/default_policy.json")
@@ -29,48 +30,18 @@ PRESETS = ("mild", "moderate", "severe")
 FM_UE_GAIN = 10
 
 
-def _probe(fm: float) -> dict[str, Any]:
-    return {"fm_proxy": fm, "nihss_motor_arm": 2}
-
-
-def _course(k: int, policy: int, sessions: int, blocks: int, rng: np.random.Generator) -> dict[str, Any]:
-    """A course result with every field the report reads; ``none`` practises nothing."""
+def _course(k: int, policy: int, sessions: int, blocks: int, rng: np.random.Generator) -> CourseResult:
+    """A course with the numbers the report reads; ``none`` practises nothing."""
     base = 40.0 + 5 * k
     gain = (0.0 if POLICIES[policy] == "none" else 0.3 * policy + 0.2) + 0.2 * rng.standard_normal()
     fms = [base + gain * s / sessions for s in range(sessions + 1)]
     reps = 0.0 if POLICIES[policy] == "none" else float(rng.choice([0.0, 0.0, 4000.0]) + 10 * k)
-    session = {"probe_start": _probe(fms[0]), "probe_end": _probe(fms[0] + 0.1), "active_repetitions": reps / sessions,
-               "strength": [0.5, 0.5], "safety_stops": 0}  # fmt: skip
     fm_base = 30 + 2 * k
     fm_post = fm_base + (FM_UE_GAIN if policy == 1 else 0) + int(rng.integers(-1, 2))
-    return {
-        "fm_ue_baseline": fm_base,
-        "fm_ue_post": fm_post,
-        "fm_ue_change": fm_post - fm_base,
-        "index": k,
-        "patient": f"{PRESETS[k % 3]}#{k}",
-        "describe": {"policy": POLICIES[policy]},
-        "baseline": _probe(fms[0]),
-        "post": _probe(fms[-1]),
-        "endpoint": fms[-1] - fms[0],
-        "sessions": [{**session, "probe_start": _probe(fms[s])} for s in range(sessions)],
-        "blocks": [
-            {"action": "practice", "controller": "transparent", "strategy": "active"} for _ in range(sessions * blocks)
-        ],
-        "totals": {
-            "practice_blocks": sessions * blocks,
-            "rests": int(k == 0),
-            "safety_stops": 0,
-            "diverged": 0,
-            "active_repetitions": reps,
-            "active_minutes": reps / 35,
-            "mean_fatigue": 0.01 * (reps > 0),
-            "max_fatigue": 0.02 * (reps > 0),
-            "final_strength": [0.5, 0.5],
-        },
-        "timing": dict.fromkeys(("blocks", "rests", "probes", "dose", "recovery", "abstraction"), 0.1),
-        "cpu_seconds": 1.0,
-    }
+    return made_up_course(index=k, patient=f"{PRESETS[k % 3]}#{k}", policy=POLICIES[policy], rested=fms,
+                          session_ends=[fms[0] + 0.1] * sessions, fm_ue=(fm_base, fm_post),
+                          blocks_per_session=blocks, repetitions=reps, rests=int(k == 0),
+                          fatigue=(0.01 * (reps > 0), 0.02 * (reps > 0)))  # fmt: skip
 
 
 @pytest.fixture

@@ -8,11 +8,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from course_values import course as made_up_course
 from scipy import stats
 
 from low_layer.patient.recovery.population import physiology_draw
 from sims.cli.main import main
 from sims.trial.config import TrialConfig, TrialError
+from sims.trial.results import CourseResult
 from sims.trial.robust import RobustError, conclusion_words, robust_comparison
 from sims.trial.robust_report import phase, recommendations, robust_comparisons
 from sims.trial.runner import run_trial, trial_patient
@@ -192,8 +194,8 @@ def test_the_command_refuses_a_bad_uncertainty_before_any_work(tmp_path, capsys)
     assert len(err.strip().splitlines()) <= 3  # argparse's usage line and the message, no traceback
 
 
-def _course(j: int, preset: str, days: float, endpoint: float) -> dict[str, Any]:
-    return {"patient": f"{preset}#{j}", "sessions": [{"days_since_stroke": days}], "endpoint": endpoint}
+def _course(j: int, preset: str, days: float, endpoint: float) -> CourseResult:
+    return made_up_course(index=j, patient=f"{preset}#{j}", days=days, endpoint=endpoint)
 
 
 def test_recommendations_on_a_constructed_cohort() -> None:

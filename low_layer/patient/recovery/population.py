@@ -176,6 +176,10 @@ class Population:
             raise CardError(f"population: {bad[0]} is not a physiology parameter ({NOT_PHYSIOLOGY[bad[0]]})")
         object.__setattr__(self, "positions", MappingProxyType(checked))
 
+    def __reduce__(self) -> tuple[type[Population], tuple[dict[str, float]]]:
+        """Pickle as the plain positions (a read-only mapping does not pickle; workers rebuild it)."""
+        return (Population, (dict(self.positions),))
+
     def parameter(self, name: str, param: CardParameter) -> CardParameter:
         """The distribution patients of this population draw ``name`` from."""
         return shifted(param, self.positions[name]) if name in self.positions else param
