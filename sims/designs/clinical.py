@@ -37,8 +37,11 @@ Reasons for the thresholds:
 - Impairment: the FMA-UE bands of Hoonhorst et al. 2015 (Arch Phys Med Rehabil 96:1845), which tie
   the score to arm function 6 months after stroke: 0-31 no or poor dexterity (severe), 32-47
   limited (moderate), 48-66 notable or full (mild). On the probe the presets score 58 (mild),
-  42 (moderate) and 18 (severe), inside their bands with room for the cohort's spread. Without a
-  probe the NIHSS item-5 score stands in (0-1 mild, 2 moderate, 3-4 severe: the presets' scores).
+  42 (moderate) and 18 (severe), inside their bands with room for the cohort's spread. On ``arm4``
+  the 3D probe's item total is read, not its continuous proxy (:meth:`ClinicalAbstraction.with_probe`):
+  66.0, 53.1 and 30.5, so arm4's moderate preset falls in the mild band (its items are easier to
+  reach than the planar probe's measures; a known limitation). Without a probe the NIHSS item-5 score stands in (0-1
+  mild, 2 moderate, 3-4 severe: the presets' scores).
 - Fatigue: the 3CC-r fatigued fraction ``MF``. The recovery model discounts practice by
   ``(1 - MF)^3`` (``low_layer.patient.recovery``): ``MF = 0.03`` costs 9 % of a block's learning,
   ``MF = 0.08`` 22 % ("fatigued"). In a trial's sessions (10 s blocks, 60 s supported rest between
@@ -238,8 +241,18 @@ class ClinicalAbstraction:
         return divmod(int(ss), 3)
 
     def with_probe(self, probe: Any) -> ClinicalAbstraction:
-        """The abstraction for a session whose probe scored ``probe`` (a ``ProbeScore`` or an FM-proxy number)."""
-        fm = getattr(probe, "fm_proxy", probe)
+        """The abstraction for a session whose probe scored ``probe`` (a probe result or an FM-UE-scale number).
+
+        The bands (:func:`impairment_from_fm`) are FM-UE bands, so the class is read from the probe's
+        score on that scale: the 3D probe's ``item_total`` (:class:`low_layer.probe3d.Probe3D`: its
+        items scored as the FM-UE scores them, the rest imputed), whose continuous ``fm_proxy`` lies
+        up to 8 points above it on impaired arms and would put arm4's severe preset among the moderate;
+        the planar probe's ``fm_proxy`` (:class:`low_layer.outcomes.probe_score.ProbeScore`), the scale
+        its presets were placed on.
+        """
+        fm = getattr(probe, "item_total", None)
+        if fm is None:
+            fm = getattr(probe, "fm_proxy", probe)
         return dataclasses.replace(self, impairment=impairment_from_fm(fm, self.fm_edges))
 
     def _impairment(self, patient: Any = None, nihss: int | None = None) -> int:

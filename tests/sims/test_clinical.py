@@ -11,6 +11,7 @@ from low_layer import run_block
 from low_layer.patient.recovery.dose import practice_from_block
 from low_layer.patient.recovery.dynamics import learning_signal
 from low_layer.patient.recovery.params import RecoveryParams
+from low_layer.probe3d import run_probe3d
 from sims.clinical import (
     ClinicalAbstraction,
     ClinicalAbstractionError,
@@ -116,3 +117,13 @@ def test_bad_thresholds_name_the_field():
         dataclasses.replace(ClinicalAbstraction())._impairment("mild#3")
     with pytest.raises(ClinicalAbstractionError, match="missing or non-finite 'error'"):
         ClinicalAbstraction().rate({"fatigue": 0.0, "participation": 0.5, "assistance": 0.0, "impairment": 0})
+
+
+def test_arm4_presets_are_rated_on_the_fm_ue_scale_of_the_3d_probe():
+    """The bands are FM-UE bands: the 3D probe's item total places arm4's presets, not its continuous proxy."""
+    ab = ClinicalAbstraction()
+    probes = {p: run_probe3d(p, seed=0) for p in ("mild", "moderate", "severe")}
+    # arm4's moderate preset scores 53.1 items, inside the mild band (a known limitation, docs/explanation/arm4.md)
+    assert [ab.with_probe(probes[p]).impairment for p in ("mild", "moderate", "severe")] == [0, 0, 2]
+    severe = probes["severe"]
+    assert severe.fm_proxy >= 32.0 > severe.item_total  # the proxy alone would call the severe arm moderate
