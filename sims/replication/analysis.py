@@ -97,7 +97,7 @@ def compare_row(row: Published, protocol: Protocol, courses: Mapping[str, Sequen
     value = se_sim = se_pub = math.nan
     if row.is_contrast and min(n_sim) >= 2:
         (ba, fa), (bb, fb) = scores
-        res = ancova(ba, fa, bb, fb, a=row.arms[0], b=row.arms[1])
+        res = ancova(ba.tolist(), fa.tolist(), bb.tolist(), fb.tolist(), a=row.arms[0], b=row.arms[1])
         dof = max(1, sum(n_sim) - 3)
         from_ci = (res.ci[1] - res.ci[0]) / 2.0
         t = _t_quantile(dof)

@@ -129,7 +129,7 @@ def calibrate(
         raise ReplicationError("--factors: at least one factor is needed")
     out = Path(directory)
     center = entry.center()
-    rows_by_factor = []
+    rows_by_factor: list[dict[str, Any]] = []
     for f in grid:
         config = ReplicationConfig(protocols=tuple(protocols), n=n, seed=seed, blocks=blocks,
                                    block_duration=block_duration, recovery_scale=((parameter, f),))  # fmt: skip

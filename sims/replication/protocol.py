@@ -367,7 +367,7 @@ def _published(path: Path, i: int, data: Any, arms: dict[str, Arm], measures: se
             t.fail(f"expected two arm names, got {pair!r}", "contrast")
         if pair[0] == pair[1]:
             t.fail(f"an arm against itself: {pair!r}", "contrast")
-        names = (str(pair[0]), str(pair[1]))
+        names: tuple[str, ...] = (str(pair[0]), str(pair[1]))
         value_key, other = "diff", "change"
     else:
         names = (t.text("arm"),)
