@@ -142,14 +142,16 @@ def main() -> None:
 
 def _trial(patients: int, duration: float) -> None:
     """CPU time of a trial's courses one by one and in one lockstep group (same results)."""
+    from sims.designs import DESIGNS
     from sims.trial.config import TrialConfig
     from sims.trial.course import run_course, run_course_group
     from sims.trial.runner import make_tasks
 
     policies = ("heuristic", "random", "fixed:assist_as_needed,active", "fixed:passive_tracking,passive",
                 "fixed:resistive,active")  # fmt: skip
+    # the NIHSS-like design's spec: its strategies include "passive" (the clinical spec's are active and rest)
     cfg = TrialConfig(patients=patients, sessions=1, blocks=4, block_duration=duration, rest_between_blocks=5.0,
-                      policies=policies)  # fmt: skip
+                      policies=policies, spec=str(DESIGNS["nihss"].spec_path))  # fmt: skip
     tasks = [t.payload for t in make_tasks(cfg)]
     c0 = time.process_time()
     one = [run_course(t) for t in tasks]
