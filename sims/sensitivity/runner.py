@@ -46,10 +46,11 @@ from sims.trial.config import TrialConfig, TrialError
 from sims.trial.policies import TrialPolicy, parse_policy, policy_file
 from sims.trial.runner import default_spec_path
 
-__all__ = ["SensitivityResult", "answers", "run_sensitivity"]
+__all__ = ["SensitivityResult", "answers", "parse_policies", "run_sensitivity"]
 
 
-def _policies(config: SensitivityConfig) -> dict[str, TrialPolicy]:
+def parse_policies(config: SensitivityConfig) -> dict[str, TrialPolicy]:
+    """Policies A and B of ``config`` (a bad name is a :class:`SensitivityError` naming it)."""
     spec = load_camdp(default_spec_path())
     out = {}
     for name in config.policies:
@@ -230,7 +231,7 @@ def run_sensitivity(
     """
     note = on_event or (lambda msg: None)
     out = Path(directory)
-    policies = _policies(config)
+    policies = parse_policies(config)
     digests = input_digests(_inputs(config), error=SensitivityError)
     space = ParameterSpace(config.parameters)
     x = design(space.problem(), config.method, config.budget, seed=config.seed, levels=config.levels)

@@ -13,8 +13,10 @@ At parameter sample ``i`` patient ``k`` under policy ``p`` runs the trial's cour
   every sample and under both policies.
 
 So the answer's change from one sample to the next is the parameters' doing, not the luck of the
-draw (common random numbers). A task returns only what the question needs (the error-free FM-UE at
-baseline and post), so a study's result files stay small.
+draw (common random numbers). A policy that does not observe the probe (fixed, random, none) runs its
+course without the session probes (``CourseTask.session_probes``): the same blocks, recovery,
+baseline and post-course probe to the bit, at about 0.6 of the CPU. A task returns only what the
+question needs (the error-free FM-UE at baseline and post), so a study's result files stay small.
 
 On a **protocol** (:meth:`~sims.sensitivity.config.SensitivityConfig.schedule`) patient ``k`` is
 slot ``k`` of the protocol's arm (:func:`sims.replication.course.replication_steps`): candidates
@@ -183,5 +185,7 @@ def iter_tasks(
             population = space.population(x[i])
             drawn = (i, [population_patient(trial.cohort_seed, PATIENT_DRAW, j, population)
                          for j in range(trial.patients)])  # fmt: skip
-        course = CourseTask(trial, name, policies[name], k, bodies[k], drawn[1][k])
+        # a policy that does not observe the probe skips the session probes: the same answer, cheaper
+        course = CourseTask(trial, name, policies[name], k, bodies[k], drawn[1][k],
+                            session_probes=bool(policies[name].observes))  # fmt: skip
         yield Task(key, course_fn, SensitivityTask(i, course))

@@ -67,7 +67,7 @@ from sims.episode.backends import run_jobs
 from sims.episode.config import EpisodeConfig
 from sims.episode.decisions import Practice, Rest
 from sims.episode.stepper import EpisodeStepper
-from sims.trial.config import TrialConfig
+from sims.trial.config import TrialConfig, TrialError
 from sims.trial.endpoints import endpoint
 from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
 from sims.trial.results import (
@@ -112,6 +112,13 @@ class CourseTask:
         Patient index ``k`` in the cohort.
     patient : low_layer.patient.PatientParams
     recovery : low_layer.patient.recovery.params.RecoveryParams
+    session_probes : bool
+        Probe the patient at the start and end of every session (a trial's recovery curves). False:
+        only the baseline (session 1's start) and the post-course probe; each later session starts
+        from the baseline's view, as a replication's fixed therapy does. Allowed only for a policy that
+        does not observe the probe (``TrialPolicy.observes`` False); its blocks, recovery, baseline
+        and post-course probe are then the same to the bit (probes change nothing), at about a
+        third of the probes' cost (a sensitivity study's question reads only those two).
     """
 
     config: TrialConfig
@@ -120,6 +127,7 @@ class CourseTask:
     index: int
     patient: Any
     recovery: Any
+    session_probes: bool = True
 
 
 def course_seed(config: TrialConfig, index: int, session: int, slot: int, tag: int) -> int:
@@ -462,6 +470,8 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     def timed(what: str, fn: Any, *args: Any, **kw: Any) -> Any:
         return _timed_call(timing, what, fn, *args, **kw)
 
+    if not task.session_probes and policy.observes:
+        raise TrialError(f"policy {task.policy_name!r} observes the probe: it needs every session's (session_probes)")
     rec = initial_recovery_state(base, rparams)
     arm = cfg.arm
     state = fresh_state(arm)
@@ -469,10 +479,13 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     rows: list[BlockRow] = []
     baseline: ProbeSummary | None = None
     fm_baseline = 0  # set with the baseline
+    start: Any = None
     for s in range(cfg.sessions):
         pat = timed("recovery", apply_recovery, base, rec)
         start_seed = course_seed(cfg, k, s, 0, _PROBE_START)
-        start = timed("probes", run_probe, pat, state, start_seed, arm=arm)
+        probed = task.session_probes or s == 0
+        if probed:
+            start = timed("probes", run_probe, pat, state, start_seed, arm=arm)
         if baseline is None:
             baseline = probe_summary(start)
             fm_baseline = rated_fm_ue(start, (start_seed, rater))
@@ -481,15 +494,15 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
         rows.extend(done.rows)
         fat = done.fatigue
         end_seed = course_seed(cfg, k, s, 0, _PROBE_END)
-        end = timed("probes", run_probe, pat, state, end_seed, arm=arm)
+        end = timed("probes", run_probe, pat, state, end_seed, arm=arm) if task.session_probes else None
         sessions.append(
             SessionResult(
                 session=s,
                 counts=done.counts,
-                probe_start=probe_summary(start),
-                probe_end=probe_summary(end),
-                fm_ue_start=rated_fm_ue(start, (start_seed, rater)),
-                fm_ue_end=rated_fm_ue(end, (end_seed, rater)),
+                probe_start=probe_summary(start) if probed else None,
+                probe_end=None if end is None else probe_summary(end),
+                fm_ue_start=rated_fm_ue(start, (start_seed, rater)) if probed else None,
+                fm_ue_end=None if end is None else rated_fm_ue(end, (end_seed, rater)),
                 mean_fatigue=float(np.mean(fat)) if fat else 0.0,
                 max_fatigue=float(np.max(fat)) if fat else 0.0,
                 end_fatigue=_fatigue(state),

@@ -216,7 +216,7 @@ def _log_trial(
                 continue
             k = c.index
             sess = c.sessions
-            fm = [x for s in sess for x in (s.probe_start.fm_proxy, s.probe_end.fm_proxy)]
+            fm = [p.fm_proxy for s in sess for p in s.probes()]
             fm.append(c.post.fm_proxy)
             probe = np.arange(2 * len(sess) + 1)
             day = (probe // 2) * gap + (probe % 2) * _HOUR  # a session's end probe an hour after its start
@@ -233,7 +233,7 @@ def _log_trial(
             send(f"/trial/{key}/strength/{k:03d}", ends, day[ends], [s.strength for s in sess])
             who = f"{name} patient {k} ({c.patient})"
             for s, x in enumerate(sess):
-                fm0, fm1 = x.probe_start.fm_proxy, x.probe_end.fm_proxy
+                fm0, fm1 = (p.fm_proxy for p in x.probes())
                 text = (
                     f"{who} session {s + 1}: probe FM {fm0:.1f} -> {fm1:.1f}, "
                     f"{x.counts.active_repetitions:.0f} active repetitions, {x.counts.safety_stops} safety stops"

@@ -63,7 +63,7 @@ def recovery_curve(per: Sequence[CourseResult | None]) -> list[dict[str, Any]]:
 
 
 def _end_curve(per: Sequence[CourseResult | None]) -> list[dict[str, Any]]:
-    rows = [[s.probe_end.fm_proxy - c.baseline.fm_proxy for s in c.sessions] for c in per if c]
+    rows = [[s.end().fm_proxy - c.baseline.fm_proxy for s in c.sessions] for c in per if c]
     if not rows:
         return []
     arr = np.asarray(rows)

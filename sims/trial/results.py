@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 from dataclasses import field as default
 from typing import Any, Literal
 
-from sims.errors import ResultFormatError
+from sims.errors import ResultFormatError, SimsError
 from sims.runtime.fields import array, at, field, floats, floats_json, integer, number, obj, real, string
 
 __all__ = [
@@ -265,6 +265,11 @@ class BlockRow:
 # --- a session --------------------------------------------------------------------------------------
 
 
+def _probe_or_none(d: Mapping[str, Any], name: str, where: str) -> ProbeSummary | None:
+    value = field(d, name, where)
+    return None if value is None else ProbeSummary.from_json(value, at(where, name))
+
+
 @dataclass(frozen=True)
 class SessionCounts:
     """The counts of one session's slots (the trial's and the replication's sessions alike).
@@ -313,10 +318,12 @@ class SessionResult:
     ----------
     session : int
     counts : SessionCounts
-    probe_start, probe_end : ProbeSummary
-        The unassisted probe before the session (rested) and after it (fatigue carried in).
-    fm_ue_start, fm_ue_end : int
-        The FM-UE a rater records at those probes.
+    probe_start, probe_end : ProbeSummary or None
+        The unassisted probe before the session (rested) and after it (fatigue carried in); None in a
+        course run without session probes (``CourseTask.session_probes``), but for session 1's start,
+        the baseline.
+    fm_ue_start, fm_ue_end : int or None
+        The FM-UE a rater records at those probes (None where there was none).
     mean_fatigue, max_fatigue : float
         Over the session's practice blocks (0 without any).
     end_fatigue : float
@@ -332,10 +339,10 @@ class SessionResult:
 
     session: int
     counts: SessionCounts
-    probe_start: ProbeSummary
-    probe_end: ProbeSummary
-    fm_ue_start: int
-    fm_ue_end: int
+    probe_start: ProbeSummary | None
+    probe_end: ProbeSummary | None
+    fm_ue_start: int | None
+    fm_ue_end: int | None
     mean_fatigue: float
     max_fatigue: float
     end_fatigue: float
@@ -344,12 +351,30 @@ class SessionResult:
     spontaneous: float
     days_since_stroke: float
 
+    def start(self) -> ProbeSummary:
+        """:attr:`probe_start`; one that was not run is a :class:`~sims.errors.SimsError`."""
+        return self._probed(self.probe_start, "start")
+
+    def end(self) -> ProbeSummary:
+        """:attr:`probe_end`; one that was not run is a :class:`~sims.errors.SimsError`."""
+        return self._probed(self.probe_end, "end")
+
+    def probes(self) -> tuple[ProbeSummary, ProbeSummary]:
+        """``(start(), end())``."""
+        return self.start(), self.end()
+
+    def _probed(self, probe: ProbeSummary | None, which: str) -> ProbeSummary:
+        if probe is None:
+            raise SimsError(f"session {self.session + 1} of this course has no {which} probe (run without session "
+                            "probes)")  # fmt: skip
+        return probe
+
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict (the counts' keys first)."""
         return self.counts.to_json() | {
             "session": self.session,
-            "probe_start": self.probe_start.to_json(),
-            "probe_end": self.probe_end.to_json(),
+            "probe_start": None if self.probe_start is None else self.probe_start.to_json(),
+            "probe_end": None if self.probe_end is None else self.probe_end.to_json(),
             "fm_ue_start": self.fm_ue_start,
             "fm_ue_end": self.fm_ue_end,
             "mean_fatigue": self.mean_fatigue,
@@ -368,10 +393,10 @@ class SessionResult:
         return cls(
             session=integer(d, "session", where),
             counts=SessionCounts.from_json(d, where),
-            probe_start=ProbeSummary.from_json(field(d, "probe_start", where), at(where, "probe_start")),
-            probe_end=ProbeSummary.from_json(field(d, "probe_end", where), at(where, "probe_end")),
-            fm_ue_start=integer(d, "fm_ue_start", where),
-            fm_ue_end=integer(d, "fm_ue_end", where),
+            probe_start=_probe_or_none(d, "probe_start", where),
+            probe_end=_probe_or_none(d, "probe_end", where),
+            fm_ue_start=None if field(d, "fm_ue_start", where) is None else integer(d, "fm_ue_start", where),
+            fm_ue_end=None if field(d, "fm_ue_end", where) is None else integer(d, "fm_ue_end", where),
             mean_fatigue=real(d, "mean_fatigue", where),
             max_fatigue=real(d, "max_fatigue", where),
             end_fatigue=real(d, "end_fatigue", where),
@@ -496,8 +521,8 @@ class CourseResult:
         return replace(self, endpoint=float(value))
 
     def rested_fm_proxy(self) -> list[float]:
-        """FM proxy at the start of every session and at the post-course probe."""
-        return [s.probe_start.fm_proxy for s in self.sessions] + [self.post.fm_proxy]
+        """FM proxy at the start of every session and at the post-course probe (every session probed)."""
+        return [s.start().fm_proxy for s in self.sessions] + [self.post.fm_proxy]
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict, the course dict of earlier versions key for key."""

@@ -26,7 +26,7 @@ from low_layer.patient.recovery.population import (
 from sims.cli.main import main
 from sims.sensitivity.analysis import indices
 from sims.sensitivity.config import SensitivityConfig, SensitivityError
-from sims.sensitivity.runner import run_sensitivity
+from sims.sensitivity.runner import parse_policies, run_sensitivity
 from sims.sensitivity.sampling import design
 from sims.sensitivity.space import ParameterSpace
 from sims.sensitivity.tasks import SensitivityTask, iter_tasks
@@ -142,8 +142,7 @@ def test_common_random_numbers_across_samples() -> None:
     config = _config()
     space = ParameterSpace(config.parameters)
     x = design(space.problem(), "morris", 3, seed=0)
-    policies = {AAN: None, TRANSPARENT: None}
-    tasks = list(iter_tasks(config.trial_config(), space, x, policies))  # type: ignore[arg-type]
+    tasks = list(iter_tasks(config.trial_config(), space, x, parse_policies(config)))
     assert len(tasks) == len(x) * 3 * 2 and len({t.key for t in tasks}) == len(tasks)
     by = {(t.payload.sample, t.payload.course.policy_name, t.payload.course.index): t.payload.course for t in tasks}
     for k in range(3):
@@ -153,6 +152,7 @@ def test_common_random_numbers_across_samples() -> None:
                 c = by[i, name, k]
                 assert c.patient == first.patient and c.config == first.config  # same body, same block seeds
                 assert c.recovery.fitter_draw == first.recovery.fitter_draw  # same quantiles
+                assert not c.session_probes  # fixed policies: only the two probes the question reads
             ratio = by[i, AAN, k].recovery.session_gain / first.recovery.session_gain
             assert ratio == pytest.approx(1.65 ** (x[i, 0] - x[0, 0]))
 

@@ -13,7 +13,7 @@ import pytest
 from sims.cli.main import main
 from sims.runtime.store import ResultStore
 from sims.sensitivity.config import SensitivityConfig, SensitivityError
-from sims.sensitivity.runner import _policies
+from sims.sensitivity.runner import parse_policies
 from sims.sensitivity.space import ParameterSpace
 from sims.sensitivity.tasks import iter_protocol_tasks, protocol_course_config, run_protocol_course
 
@@ -99,7 +99,7 @@ def test_both_policies_meet_the_same_screened_patient_on_the_arms_calendar(proto
     assert course.session_practice == pytest.approx(200.0)  # 100 reaches of 2 s
     space = ParameterSpace(cfg.parameters)
     x = np.array([[-1.0], [1.0]])
-    tasks = [t for t in iter_protocol_tasks(protocol, arm, course, cfg.policies, space, x, _policies(cfg), 2)
+    tasks = [t for t in iter_protocol_tasks(protocol, arm, course, cfg.policies, space, x, parse_policies(cfg), 2)
              if t.payload.course.slot == 0]  # fmt: skip
     assert [(t.payload.sample, t.payload.course.policy_name) for t in tasks] == [
         (0, AAN), (0, TRANSPARENT), (1, AAN), (1, TRANSPARENT)]  # fmt: skip

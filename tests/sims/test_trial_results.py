@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from sims.errors import ResultFormatError
+from sims.errors import ResultFormatError, SimsError
 from sims.runtime.store import ResultStore, StateError, TaskOutcome
-from sims.trial.config import TrialConfig
+from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import run_course, run_course_group
 from sims.trial.results import BlockRow, CourseGroupResult, CourseResult, ProbeSummary, SessionResult
 from sims.trial.runner import make_tasks
@@ -97,3 +97,28 @@ def test_a_course_group_is_the_courses_one_by_one(courses: list[CourseResult]) -
     group = run_course_group(payloads)
     untimed = [dataclasses.replace(c, timing={}, seconds=0.0, cpu_seconds=0.0) for c in (*group.courses, *courses)]
     assert untimed[:2] == untimed[2:]
+
+
+def test_a_course_without_session_probes_has_the_same_patient_course() -> None:
+    """Probes change nothing: skipping the session probes keeps every block, the recovery and both ends."""
+    cfg = TrialConfig(patients=2, sessions=3, blocks=2, block_duration=2.0, rest_between_blocks=5.0,
+                      policies=("fixed:transparent,active", "none", "heuristic"))  # fmt: skip
+    tasks = {t.payload.policy_name: t.payload for t in make_tasks(cfg) if t.payload.index == 1}
+    for name in ("fixed:transparent,active", "none"):
+        full = run_course(tasks[name])
+        lean = run_course(dataclasses.replace(tasks[name], session_probes=False))
+        assert lean.baseline == full.baseline and lean.post == full.post and lean.endpoint == full.endpoint
+        assert (lean.fm_ue_baseline, lean.fm_ue_post) == (full.fm_ue_baseline, full.fm_ue_post)
+        assert lean.totals == full.totals
+        assert [s.strength for s in lean.sessions] == [s.strength for s in full.sessions]
+        assert [(b.action, b.status, b.recovered) for b in lean.blocks] == [
+            (b.action, b.status, b.recovered) for b in full.blocks]  # fmt: skip
+        assert lean.sessions[0].probe_start == full.baseline and lean.sessions[0].probe_end is None
+        assert all(s.probe_start is None and s.fm_ue_start is None for s in lean.sessions[1:])
+        assert lean.timing["probes"] < full.timing["probes"]
+        with pytest.raises(SimsError, match="session 2 of this course has no start probe"):
+            lean.rested_fm_proxy()
+        back = CourseResult.from_json(json.loads(json.dumps(lean.to_json())))
+        assert back == lean  # None probes read back as None
+    with pytest.raises(TrialError, match="'heuristic' observes the probe"):
+        run_course(dataclasses.replace(tasks["heuristic"], session_probes=False))
