@@ -50,6 +50,7 @@ extensions = [
     "sphinxarg.ext",
     "camdp_figures",
     "camdp_docstrings",
+    "camdp_navigation",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

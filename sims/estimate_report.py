@@ -291,6 +291,7 @@ def write_estimate_report(
     compare: bool = True,
     compare_sizes: tuple[int, ...] = (100, 300, 1000, 3000, 10_000, 30_000),
     seed: int = 0,
+    plots: bool = True,
 ) -> dict[str, Any]:
     """Write ``report.json`` and the plots into ``directory``; return the report dict.
 
@@ -311,6 +312,8 @@ def write_estimate_report(
         Sample sizes of the study.
     seed : int
         Seed of the study.
+    plots : bool
+        Write the figures (``report.json`` lists what was written; the numbers are the same without).
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -330,16 +333,18 @@ def write_estimate_report(
         ),
         "factorization": factorization.as_dict(),
         "factors": estimate_dict(est),
-        "plots": ["P0.png", "Ps.png", "P1.png", "coverage.png"],
+        "plots": ["P0.png", "Ps.png", "P1.png", "coverage.png"] if plots else [],
     }
-    for k, name in enumerate(_FACTORS):
-        _plot_factor(est, k, name, out / f"{name}.png")
-    _plot_coverage(est, out / "coverage.png")
+    if plots:
+        for k, name in enumerate(_FACTORS):
+            _plot_factor(est, k, name, out / f"{name}.png")
+        _plot_coverage(est, out / "coverage.png")
     if compare and est.model.n_states <= min(DENSE_MAX_STATES, 400):
         cmp = compare_estimators(est.model, compare_sizes, alpha=max(est.alpha, 0.5), repeats=3, seed=seed)
         report["comparison"] = comparison_dict(cmp) | {"truth": "the estimated model (simulation study)"}
-        _plot_comparison(cmp, out / "comparison.png", "truth = this estimate, uniform random actions")
-        report["plots"].append("comparison.png")
+        if plots:
+            _plot_comparison(cmp, out / "comparison.png", "truth = this estimate, uniform random actions")
+            report["plots"].append("comparison.png")
     else:
         report["comparison"] = None
     atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")

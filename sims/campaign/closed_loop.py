@@ -168,6 +168,7 @@ def run_closed_loop(
     note: Callable[[str], None],
     progress: bool,
     batch: int = 1,
+    plots: bool = True,
 ) -> tuple[list[TaskOutcome], dict[str, Any]]:
     """Write the learned policy, run (or resume) its trial in ``DIR/trial``; return the outcomes and the summary.
 
@@ -177,6 +178,8 @@ def run_closed_loop(
         The solved policy at ``eta_learned`` (:func:`sims.campaign.learn.solve_grid`).
     batch : int
         Courses per task run in lockstep (:func:`sims.trial.runner.run_trial`); same results.
+    plots : bool
+        Write the trial's figures.
 
     Raises
     ------
@@ -205,7 +208,7 @@ def run_closed_loop(
     try:
         given = {LEARNED: learned_trial_policy(config, policy_file, load_camdp(spec_file))}
         result = run_trial(tconfig, folder, executor, resume=True, progress=progress, record=config.record,
-                           on_event=note, batch=batch, policies=given)  # fmt: skip
+                           on_event=note, batch=batch, policies=given, plots=plots)  # fmt: skip
     except TrialError as exc:  # the trial's options are the campaign's --trial-* options
         raise CampaignError(f"trial: {exc}".replace("--batch", "--trial-batch")) from None
     summary = _summary(config, tconfig, result.report)

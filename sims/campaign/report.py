@@ -176,6 +176,7 @@ def write_campaign_report(
     ended_early: Sequence[str] = (),
     timings: Mapping[str, float],
     model_labels: Mapping[str, Sequence[str]],
+    plots: bool = True,
 ) -> dict[str, Any]:
     """Compute the statistics and write ``campaign.json``, ``summary.md`` and (with episodes) the plots.
 
@@ -185,6 +186,8 @@ def write_campaign_report(
         The episode evaluation (``None`` when ``evaluate`` has no ``"episodes"``).
     trial : mapping or None
         The closed-loop trial's summary (:func:`sims.campaign.closed_loop.run_closed_loop`).
+    plots : bool
+        Write the figures (``campaign.json`` lists the ones written).
     """
     learned = next(s for s in solved if s["eta"] == config.eta_learned)
     failed = [o for o in outcomes if o.status == "failed"]
@@ -234,7 +237,9 @@ def write_campaign_report(
         "ended_early": list(ended_early),
         "timings_s": dict(timings),
     }
-    report["plots"] = _plots(out, list(report["policies"]), report["policies"], tradeoff) if evaluation else []
+    report["plots"] = (
+        _plots(out, list(report["policies"]), report["policies"], tradeoff) if evaluation and plots else []
+    )
     atomic_write_json(out / "campaign.json", json.loads(json.dumps(report, default=float)))
 
     judged = []
@@ -271,9 +276,12 @@ def write_campaign_report(
         lines.append(f"- failed: `{o.key}` after {o.attempts} attempt(s): {o.error}")
     if ended_early:
         lines.append(f"Exploration episodes ended early (too many diverged blocks): {', '.join(ended_early)}.")
-    plots = "`values.png`, `tradeoff.png`, " if evaluation is not None else ""
-    lines += ["", f"Plots: {plots}`estimate/` (estimated factors, coverage, factored vs joint)"
-              + (", `trial/` (recovery curves, comparisons)." if trial is not None else ".")]  # fmt: skip
+    if plots:
+        figures = "`values.png`, `tradeoff.png`, " if evaluation is not None else ""
+        lines += ["", f"Plots: {figures}`estimate/` (estimated factors, coverage, factored vs joint)"
+                  + (", `trial/` (recovery curves, comparisons)." if trial is not None else ".")]  # fmt: skip
+    else:
+        lines += ["", "Plots: none (run without figures)."]
     atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
     return report
 

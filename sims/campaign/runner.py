@@ -63,6 +63,7 @@ def run_campaign(
     compare: bool = True,
     lost_timeout: float = 60.0,
     trial_batch: int = 1,
+    plots: bool = True,
 ) -> CampaignResult:
     """Run (or resume) a campaign in ``directory`` on ``executor``.
 
@@ -90,6 +91,9 @@ def run_campaign(
     trial_batch : int
         Courses of the closed-loop trial per task, run in lockstep (the same results for every value;
         a resumed campaign must use the same one).
+    plots : bool
+        Write the figures (the campaign's, the estimate's and the trial's); the numbers are the same
+        without.
 
     Raises
     ------
@@ -124,7 +128,7 @@ def run_campaign(
         record_start(store, config=config.as_dict(), inputs=digests)
         return _run_phases(config, out, executor, store, spec, spec_file, schedule, note=note, progress=progress,
                            episode_fn=episode_fn, compare=compare, lost_timeout=lost_timeout,
-                           trial_batch=trial_batch)  # fmt: skip
+                           trial_batch=trial_batch, plots=plots)  # fmt: skip
 
 
 def _run_phases(
@@ -142,6 +146,7 @@ def _run_phases(
     compare: bool,
     lost_timeout: float,
     trial_batch: int,
+    plots: bool,
 ) -> CampaignResult:
     """Explore, estimate, solve and judge in ``out`` (checked and locked by :func:`run_campaign`)."""
     timings: dict[str, float] = {}
@@ -160,7 +165,8 @@ def _run_phases(
     save_camdp(est.model, estimate_path)
     with staged_outputs(out / "estimate") as stage:
         write_estimate_report(stage, est, fact, inputs=[str(out / "transitions.parquet")],
-                              model_path=str(estimate_path), compare=compare, seed=config.seed)  # fmt: skip
+                              model_path=str(estimate_path), compare=compare, seed=config.seed,
+                              plots=plots)  # fmt: skip
     timings["estimate_s"] = time.perf_counter() - t0
 
     # 3. solve on the estimate, over the eta grid
@@ -182,7 +188,7 @@ def _run_phases(
     if "trial" in config.evaluate:
         t0 = time.perf_counter()
         courses, trial = run_closed_loop(config, out, executor, store, model, spec_file, learned, note=note,
-                                         progress=progress, batch=trial_batch)  # fmt: skip
+                                         progress=progress, batch=trial_batch, plots=plots)  # fmt: skip
         outcomes += courses
         timings["trial_s"] = time.perf_counter() - t0
 
@@ -201,6 +207,7 @@ def _run_phases(
             outcomes=outcomes,
             timings=timings,
             model_labels=model.labels.as_dict(),
+            plots=plots,
         )
     store.set_meta(finished=True, timings=timings)
     return CampaignResult(out, config, outcomes, table, estimate_path, report, trial)

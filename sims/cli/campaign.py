@@ -141,6 +141,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-record", action="store_true", help="do not write per-episode recordings")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     parser.add_argument("--no-compare", action="store_true", help="skip the factored-vs-joint study of the estimate")
+    parser.add_argument("--no-plots", action="store_true", help="do not write the figures (campaign, estimate, trial)")
 
 
 def interrupted_hint(args: argparse.Namespace) -> str | None:
@@ -191,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
             on_event=event,
             compare=not args.no_compare,
             trial_batch=args.trial_batch,
+            plots=not args.no_plots,
         )
     print((Path(args.out) / "summary.md").read_text(encoding="utf-8"))
     return 1 if result.failed else 0

@@ -130,7 +130,7 @@ def test_failure_reported_retried_and_others_kept(spec_path, tmp_path):
 
     events: list[str] = []
     with ThreadPoolExecutor(2) as ex:
-        res = run_campaign(small_config(spec_path), tmp_path, ex, progress=False, on_event=events.append,
+        res = run_campaign(small_config(spec_path), tmp_path, ex, progress=False, plots=False, on_event=events.append,
                            episode_fn=flaky, compare=False)  # fmt: skip
     by_key = {o.key: o for o in res.outcomes}
     assert by_key["explore/0001"].status == "ok" and by_key["explore/0001"].attempts == 2
@@ -157,17 +157,19 @@ def test_resume_skips_finished_episodes(spec_path, tmp_path):
     stop.set()
     cfg = small_config(spec_path)
     with ThreadPoolExecutor(1) as ex, pytest.raises(KeyboardInterrupt):
-        run_campaign(cfg, tmp_path, ex, progress=False, episode_fn=counting, compare=False)
+        run_campaign(cfg, tmp_path, ex, progress=False, plots=False, episode_fn=counting, compare=False)
     done = sorted(p.name for p in (tmp_path / "results" / "explore").glob("*.json"))
     assert done == [f"{i:04d}.json" for i in range(6)]
     with pytest.raises(CampaignError, match="--resume"):
-        run_campaign(cfg, tmp_path, ThreadPoolExecutor(1), progress=False)
+        run_campaign(cfg, tmp_path, ThreadPoolExecutor(1), progress=False, plots=False)
     with pytest.raises(CampaignError, match="differs in episodes"):
         run_campaign(small_config(spec_path, episodes=13), tmp_path, ThreadPoolExecutor(1), resume=True)
     stop.clear()
     ran.clear()
     with ThreadPoolExecutor(2) as ex:
-        res = run_campaign(cfg, tmp_path, ex, resume=True, progress=False, episode_fn=counting, compare=False)
+        res = run_campaign(
+            cfg, tmp_path, ex, resume=True, progress=False, plots=False, episode_fn=counting, compare=False
+        )
     explored = sorted(int(k.split("/")[1]) for k in ran if k.startswith("0/"))
     assert explored == list(range(6, 12))  # finished episodes were not redone
     assert sum(o.status == "skipped" for o in res.outcomes) == 6 and not res.failed
@@ -175,7 +177,7 @@ def test_resume_skips_finished_episodes(spec_path, tmp_path):
     (tmp_path / "results" / "explore" / "0004.json").unlink()
     ran.clear()
     with ThreadPoolExecutor(1) as ex:
-        run_campaign(cfg, tmp_path, ex, resume=True, progress=False, episode_fn=counting, compare=False)
+        run_campaign(cfg, tmp_path, ex, resume=True, progress=False, plots=False, episode_fn=counting, compare=False)
     assert ran == ["0/4"]
 
 
@@ -219,7 +221,7 @@ def test_dask_cluster_and_local_pool_give_same_transitions(dask_cluster, spec_pa
 def test_campaign_end_to_end_on_dask(dask_cluster, spec_path, tmp_path):
     cfg = sim_config(record=True) if MUJOCO else small_config(spec_path, episodes=6)
     with dask_cluster.get_executor(pure=False) as ex:
-        res = run_campaign(cfg, tmp_path, ex, progress=False, compare=False)
+        res = run_campaign(cfg, tmp_path, ex, progress=False, plots=False, compare=False)
     assert not res.failed
     report = json.loads((tmp_path / "campaign.json").read_text())
     assert all(c["verdict"] in ("beats", "loses", "inconclusive") for c in report["comparisons"].values())
@@ -236,9 +238,10 @@ def test_cli_campaign_local_pool(spec_path, tmp_path, capsys):
     out = tmp_path / "c"
     argv = ["campaign", "--episodes", "6", "--blocks", "8", "--out", str(out), "--workers", "1", "--seed", "2",
             "--simulator", "model", "--spec", spec_path, "--eval-patients", "4", "--etas", "0", "--eta", "0",
-            "--no-progress", "--no-compare"]  # fmt: skip
+            "--no-progress", "--no-compare", "--no-plots"]  # fmt: skip
     assert main(argv) == 0
     text = capsys.readouterr().out
+    assert not list(out.rglob("*.png")) and "Plots: none" in text
     assert "# Campaign summary" in text and "learned - baseline" in text
     assert main(argv + ["--resume"]) == 0  # nothing to redo
     manifest = json.loads((out / "manifest.json").read_text())
@@ -256,8 +259,8 @@ def _tiny(spec_path, **kw):
 
 
 def _run(cfg, out, **kw):
-    with ThreadPoolExecutor(2) as ex:
-        return run_campaign(cfg, out, ex, progress=False, compare=False, **kw)
+    with ThreadPoolExecutor(2) as ex:  # figures are checked once, in test_end_to_end_model_campaign_report
+        return run_campaign(cfg, out, ex, progress=False, compare=False, plots=False, **kw)
 
 
 def test_tampered_copied_or_emptied_results_are_recomputed(spec_path, tmp_path):
@@ -370,7 +373,7 @@ def test_a_billion_episodes_start_at_once_in_flat_memory(spec_path, tmp_path):
     tracemalloc.start()
     t0 = time.perf_counter()
     with ThreadPoolExecutor(1) as ex, pytest.raises(KeyboardInterrupt):
-        run_campaign(cfg, tmp_path / "big", ex, progress=False, compare=False, episode_fn=first_two)
+        run_campaign(cfg, tmp_path / "big", ex, progress=False, plots=False, compare=False, episode_fn=first_two)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert time.perf_counter() - t0 < 60 and peak < 50e6, (time.perf_counter() - t0, peak)
@@ -504,7 +507,7 @@ def held_episode(task):
 cfg = CampaignConfig(episodes=4, blocks=6, eval_patients=2, etas=(0.0,), eta_learned=0.0, simulator="model", spec=spec,
                      abstraction="nihss")
 with ThreadPoolExecutor(1) as ex:
-    run_campaign(cfg, out, ex, progress=False, compare=False, episode_fn=held_episode)
+    run_campaign(cfg, out, ex, progress=False, plots=False, compare=False, episode_fn=held_episode)
 print("done", flush=True)
 """
 

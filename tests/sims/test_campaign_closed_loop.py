@@ -45,6 +45,8 @@ def tiny(**kw: Any) -> CampaignConfig:
 
 
 def _run(cfg: CampaignConfig, out: Path, executor: Any = None, **kw: Any) -> Any:
+    """Without figures (test_campaign.py draws them once); the numbers are the same either way."""
+    kw.setdefault("plots", False)
     if executor is not None:
         return run_campaign(cfg, out, executor, progress=False, compare=False, **kw)
     with ThreadPoolExecutor(2) as ex:
@@ -66,8 +68,9 @@ def _trial_endpoints(report: dict[str, Any]) -> dict[str, Any]:
 # -- the stage ------------------------------------------------------------------------------------
 def test_campaign_judges_its_learned_policy_in_a_held_out_trial(closed):
     out, res = closed
-    assert not res.failed
+    assert not res.failed and not list(out.rglob("*.png"))  # run without figures: none drawn
     report = json.loads((out / "campaign.json").read_text())
+    assert report["plots"] == [] and json.loads((out / "estimate" / "report.json").read_text())["plots"] == []
     trial = report["trial"]
     assert trial == res.trial and set(report["comparisons"]) >= {"always_transparent"}  # episodes judged too
     assert set(trial["policies"]) == {"learned"} | BASELINES
@@ -246,7 +249,7 @@ def test_cli_closed_loop_and_its_errors(tmp_path, capsys):
     argv = ["campaign", "--episodes", "4", "--blocks", "4", "--block-duration", "4", "--simulator", "model",
             "--evaluate", "trial", "--trial-patients", "2", "--trial-sessions", "1", "--trial-blocks", "1",
             "--trial-batch", "4", "--trial-seed", "777", "--out", str(out), "--no-progress", "--no-compare",
-            "--no-record"]  # fmt: skip
+            "--no-record", "--no-plots"]  # fmt: skip
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "held-out virtual trial (closed loop)" in text and "| always_transparent |" in text
