@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Final, NoReturn
 
-from sims.runtime.signals import exit_status, stop_on_signals
+from sims.runtime.signals import exit_status, interruption_of, stop_on_signals
 
 __all__ = ["COMMANDS", "USER_ERRORS", "is_user_error", "main"]
 
@@ -210,7 +210,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args: argparse.Namespace | None = None
     try:
         with stop_on_signals(ignore_after_stop=True):
-            parser = _build_parser(_command_of(argv))
+            try:
+                parser = _build_parser(_command_of(argv))
+            except Exception as exc:  # a stop signal while a module loads can surface as its ImportError
+                stop = interruption_of(exc)
+                if stop is None:
+                    raise
+                raise stop from None
             try:
                 args = parser.parse_args(argv)
             except SystemExit as exc:  # --help, --version, or a bad option (already printed in one line)
@@ -269,7 +275,10 @@ def _run_command(args: argparse.Namespace, from_console: bool) -> int:
         except BrokenPipeError:
             _quiet_stdout()
             return EXIT_SIGPIPE
-        except Exception as exc:  # noqa: BLE001 - sorted below: bad input, or a bug reported as one
+        except Exception as exc:  # noqa: BLE001 - sorted below: an interruption, bad input, or a bug
+            stop = interruption_of(exc)  # a stop signal inside a C extension's import (ImportError caused by it)
+            if stop is not None:
+                raise stop from None
             if is_user_error(exc):  # the error says what is wrong; numeric warnings on the way there do not
                 print(f"camdp {args.command}: error: {_user_message(exc)}", file=sys.stderr)
                 if from_console and _ends_at_once(exc):

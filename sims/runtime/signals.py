@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from types import FrameType
 from typing import Any, Final
 
-__all__ = ["STOP_SIGNALS", "Interrupted", "exit_status", "stop_on_signals"]
+__all__ = ["STOP_SIGNALS", "Interrupted", "exit_status", "interruption_of", "stop_on_signals"]
 
 #: The signals that stop a study.
 STOP_SIGNALS: Final = (signal.SIGINT, signal.SIGTERM)
@@ -40,6 +40,23 @@ class Interrupted(KeyboardInterrupt):
 def exit_status(exc: KeyboardInterrupt) -> int:
     """The shell's status of a process ended by the signal behind ``exc``: ``128 + signum`` (130 for Ctrl-C)."""
     return 128 + (exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT))
+
+
+def interruption_of(exc: BaseException) -> KeyboardInterrupt | None:
+    """The stop signal behind ``exc``, if its chain of causes holds one; else None.
+
+    A signal that arrives while a C extension initializes (``import mujoco`` in the first second of a
+    command) raises :class:`Interrupted` inside the extension's init, and Python reports it as
+    ``ImportError: initialization failed`` caused by it: an interruption all the same.
+    """
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None
 
 
 def _raise(signum: int, frame: FrameType | None) -> None:

@@ -51,6 +51,47 @@ def test_ctrl_c_while_the_trial_starts_is_one_line_from_parent_and_workers(tmp_p
     assert err.count("\n") == 1 and err.startswith("camdp trial: interrupted (SIGINT)"), err
 
 
+def _interrupted_import(*args, **kw):
+    """What a Ctrl-C inside ``import mujoco`` gives: the extension's init fails, caused by the signal."""
+    from sims.runtime.signals import Interrupted
+
+    try:
+        raise Interrupted(signal.SIGINT)
+    except Interrupted as stop:
+        raise ImportError("initialization failed") from stop
+
+
+def test_the_cause_chain_names_the_stop_signal():
+    from sims.runtime.signals import Interrupted, interruption_of
+
+    with pytest.raises(ImportError) as err:
+        _interrupted_import()
+    stop = interruption_of(err.value)
+    assert isinstance(stop, Interrupted) and stop.name == "SIGINT"
+    assert interruption_of(ValueError("bad")) is None
+    looped = RuntimeError("a")
+    looped.__context__ = RuntimeError("b")
+    looped.__context__.__context__ = looped  # a cycle ends the walk
+    assert interruption_of(looped) is None
+
+
+@pytest.mark.parametrize("where", ["loading the command", "running it"])
+def test_a_stop_signal_inside_an_extension_import_is_one_line(monkeypatch, capsys, tmp_path, where):
+    """Ctrl-C in the first second can land in ``import mujoco``: exit 130 and one line, never a traceback."""
+    import sims.cli.main as cli
+
+    if where == "loading the command":
+        monkeypatch.setattr(cli, "_build_parser", _interrupted_import)
+    else:
+        import sims.cli.trial as trial_cli
+
+        monkeypatch.setattr(trial_cli, "run", _interrupted_import)
+    status = cli.main(_trial(tmp_path / "t")[3:])
+    err = capsys.readouterr().err
+    assert status == 130 and err.count("\n") == 1 and err.startswith("camdp trial: interrupted (SIGINT)"), err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # a caller in this process keeps Ctrl-C
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp_path, sig):
     out = tmp_path / "t"
