@@ -212,16 +212,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         with stop_on_signals(ignore_after_stop=True):
             try:
                 parser = _build_parser(_command_of(argv))
-            except Exception as exc:  # a stop signal while a module loads can surface as its ImportError
+                try:
+                    args = parser.parse_args(argv)
+                except SystemExit as exc:  # --help, --version, or a bad option (already printed in one line)
+                    return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+                return _run_command(args, from_console)
+            except Exception as exc:  # a stop signal inside an extension's import surfaces as its ImportError
                 stop = interruption_of(exc)
                 if stop is None:
                     raise
                 raise stop from None
-            try:
-                args = parser.parse_args(argv)
-            except SystemExit as exc:  # --help, --version, or a bad option (already printed in one line)
-                return exc.code if isinstance(exc.code, int) else EXIT_USAGE
-            return _run_command(args, from_console)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM, at any moment (also while the command loads)
         status = exit_status(exc)
         hint = _interrupted_hint(args)
@@ -276,9 +276,8 @@ def _run_command(args: argparse.Namespace, from_console: bool) -> int:
             _quiet_stdout()
             return EXIT_SIGPIPE
         except Exception as exc:  # noqa: BLE001 - sorted below: an interruption, bad input, or a bug
-            stop = interruption_of(exc)  # a stop signal inside a C extension's import (ImportError caused by it)
-            if stop is not None:
-                raise stop from None
+            if interruption_of(exc) is not None:  # a stop signal inside an extension's import: main() ends it
+                raise
             if is_user_error(exc):  # the error says what is wrong; numeric warnings on the way there do not
                 print(f"camdp {args.command}: error: {_user_message(exc)}", file=sys.stderr)
                 if from_console and _ends_at_once(exc):
