@@ -26,6 +26,7 @@ from sims.errors import SimsError
 from sims.options import MAX_BLOCK_DURATION, MIN_BLOCK_DURATION, Count
 
 __all__ = [
+    "COMPILE_NOTICE",
     "MAX_BLOCK_DURATION",
     "MIN_BLOCK_DURATION",
     "UsageError",
@@ -208,6 +209,10 @@ def check_input_files(paths: Sequence[str | os.PathLike[str]]) -> list[Path]:
     return out
 
 
+#: What :func:`say_if_compiling` prints after ``camdp COMMAND:`` (one line on stderr, before the first block).
+COMPILE_NOTICE: Final = "compiling the block loop (once per machine and version, about 20-30 s) ..."
+
+
 def say_if_compiling(command: str) -> None:
     """Say on stderr, before the first block, that the block loop is about to be compiled.
 
@@ -216,11 +221,7 @@ def say_if_compiling(command: str) -> None:
     line the command would sit silent for that long. Checking costs the import of numba only.
     """
     if low_layer.compile_pending():
-        print(
-            f"camdp {command}: compiling the block loop (once per machine and version, about 20-30 s) ...",
-            file=sys.stderr,
-            flush=True,
-        )
+        print(f"camdp {command}: {COMPILE_NOTICE}", file=sys.stderr, flush=True)
 
 
 def add_engine_options(parser: argparse.ArgumentParser, *, scheduler_help: str = "address of a Dask scheduler") -> None:

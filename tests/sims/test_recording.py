@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from notices import without_compile_notice
 
 from high_layer.transitions.load import IncompleteInputWarning, TransitionsError, TransitionsLoadError
 from sims.episode.loop import EpisodeConfig, FixedSchedule, RandomSchedule, run_episode
@@ -415,7 +416,7 @@ def test_a_recording_deleted_mid_run_is_an_error(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    err = err_path.read_text()
+    err = without_compile_notice(err_path.read_text())
     assert proc.returncode != 0, (out, err)
     assert b"recording: " not in out
     assert err.count("\n") == 1 and "ep.rrd: the recording is gone after its last flush" in err
@@ -441,7 +442,7 @@ def test_disk_full_and_read_only_end_in_one_line(tmp_path):
         path = tiny / "ep.rrd"
         proc = subprocess.run(_episode_cmd(path, blocks=3), capture_output=True, text=True, timeout=300)
         assert proc.returncode == 2, proc.stderr
-        assert proc.stderr.count("\n") == 1, proc.stderr
+        assert without_compile_notice(proc.stderr).count("\n") == 1, proc.stderr
         assert "no space left on device" in proc.stderr.lower() and "stay readable" in proc.stderr
         assert "RuntimeError" not in proc.stderr and "\x1b[" not in proc.stderr
         n = int(proc.stderr.split("; the ")[-1].split(" block")[0])

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from notices import without_compile_notice
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -114,6 +115,7 @@ def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp
         pytest.skip("the trial finished before the signal")
     assert proc.returncode == 128 + sig, err
     name = signal.Signals(sig).name
+    err = without_compile_notice(err)  # a cold numba cache: the trial said it compiles before its first course
     assert err.count("\n") == 1, err
     assert err.startswith(f"camdp trial: interrupted ({name}); the finished courses are kept in {out}"), err
     for key, digest in done.items():  # every finished course is in the store, whole
