@@ -22,6 +22,9 @@ __all__ = ["LowLayerError", "is_number"]
 
 def is_number(value: object) -> TypeGuard[int | float]:
     """Whether ``value`` is a real number: a Python or numpy int or float, not a bool (finiteness not checked)."""
+    kind = type(value)
+    if kind is float or kind is int:  # the common case, without the abstract-class check (~700 per block setup)
+        return True
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 

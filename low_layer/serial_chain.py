@@ -36,7 +36,7 @@ from .jit import compiled, inlined
 
 __all__ = [
     "CHAIN_FIELDS", "GRAVITY_SAMPLES", "ChainError", "chain_inertia", "chain_inverse_dynamics", "chain_rows",
-    "chain_torques", "chain_torques_many", "largest_gravity",
+    "chain_torques", "chain_torques_and_inertia", "chain_torques_many", "largest_gravity",
 ]  # fmt: skip
 
 #: Columns of a chain row: the axis (unit) and a point on it at the zero pose, the joint's ``qpos0`` (its zero angle),
@@ -130,6 +130,13 @@ def _link_frames(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], fr
         row[11] = r20 * b02 + r21 * b12 + r22 * b22
 
 
+@inlined
+def _scratch(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The frames (n, _FRAME) and the Newton-Euler work rows (n, _WORK) of one call, in one allocation."""
+    buf = np.empty(n * (_FRAME + _WORK))
+    return buf[: n * _FRAME].reshape((n, _FRAME)), buf[n * _FRAME :].reshape((n, _WORK))
+
+
 @compiled
 def chain_torques(
     rows: NDArray[np.float64],
@@ -156,10 +163,46 @@ def chain_torques(
     out : ndarray, shape (n,)
         Receives the joint torques, N m, armature times ``ddq`` included.
     """
-    n = q.shape[0]
-    frames = np.empty((n, _FRAME))
+    frames, w = _scratch(q.shape[0])
     _link_frames(rows, col, q, frames)
-    w = np.empty((n, _WORK))
+    _newton_euler(rows, col, gravity, frames, dq, ddq, w, out)
+
+
+@compiled
+def chain_torques_and_inertia(
+    rows: NDArray[np.float64],
+    col: int,
+    gravity: NDArray[np.float64],
+    q: NDArray[np.float64],
+    dq: NDArray[np.float64],
+    ddq: NDArray[np.float64],
+    out: NDArray[np.float64],
+    inertia: NDArray[np.float64],
+) -> None:
+    """:func:`chain_torques` into ``out`` and :func:`chain_inertia` into ``inertia`` (shape (n, n)), at one ``q``.
+
+    The same numbers as the two calls, bit for bit, from one pass for the link frames (what the
+    patient's intention needs at the reference every step).
+    """
+    frames, w = _scratch(q.shape[0])
+    _link_frames(rows, col, q, frames)
+    _newton_euler(rows, col, gravity, frames, dq, ddq, w, out)
+    _composite_inertia(rows, col, frames, inertia)
+
+
+@inlined
+def _newton_euler(
+    rows: NDArray[np.float64],
+    col: int,
+    gravity: NDArray[np.float64],
+    frames: NDArray[np.float64],
+    dq: NDArray[np.float64],
+    ddq: NDArray[np.float64],
+    w: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """The Newton-Euler passes of :func:`chain_torques` on the link frames at ``q`` (``w``: work rows)."""
+    n = frames.shape[0]
     # the previous link's angular velocity and acceleration, reference point and its linear acceleration
     # (the base: gravity up)
     w0, w1, w2, a0, a1, a2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -240,9 +283,17 @@ def chain_inertia(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], o
     out : ndarray, shape (n, n)
         Receives ``M(q)``, kg m^2.
     """
-    n = q.shape[0]
-    frames = np.empty((n, _FRAME))
+    frames = np.empty((q.shape[0], _FRAME))
     _link_frames(rows, col, q, frames)
+    _composite_inertia(rows, col, frames, out)
+
+
+@inlined
+def _composite_inertia(
+    rows: NDArray[np.float64], col: int, frames: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """The composite-body pass of :func:`chain_inertia` on the link frames at ``q``."""
+    n = frames.shape[0]
     # the composite beyond each joint: mass, first moment (mass x centre) and inertia about the origin
     mc, h0, h1, h2 = 0.0, 0.0, 0.0, 0.0
     o00, o11, o22, o01, o02, o12 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0

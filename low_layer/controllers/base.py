@@ -17,6 +17,7 @@ muscle torques or fatigue. Saturation, rate limiting and safety stops are applie
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -286,33 +287,47 @@ class Plant:
             groups, pose, tuple(spec.human_joints), (g[0], g[1], g[2]), gmax,
         )  # fmt: skip
 
+    @functools.cached_property
     def _inertia_diagonals(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Diagonals of the exo's, the arm's and their sum's mass matrices at the design pose, kg m^2."""
+        """Diagonals of the exo's, the arm's and their sum's mass matrices at the design pose, kg m^2 (read-only).
+
+        Computed once per plant (every block's controllers check their designs on it).
+        """
         if self.exo is not None and self.arm is not None:  # the planar closed form, as it always was
             me, _ = rigid_dynamics(self.exo, DESIGN_POSE, (0.0, 0.0))
             mh, _ = rigid_dynamics(self.arm, DESIGN_POSE, (0.0, 0.0))
             mt, _ = rigid_dynamics(self.exo + self.arm, DESIGN_POSE, (0.0, 0.0))
-            return np.diag(me).copy(), np.diag(mh).copy(), np.diag(mt).copy()
-        n, pose, zero = self.n_joints, np.asarray(self.design_pose), np.zeros(3)
+            out = np.diag(me).copy(), np.diag(mh).copy(), np.diag(mt).copy()
+        else:
+            n, pose, zero = self.n_joints, np.asarray(self.design_pose), np.zeros(3)
 
-        def diagonal(rows: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.array([chain_inverse_dynamics(rows, pose, np.zeros(n), np.eye(n)[j], zero)[j] for j in range(n)])
+            def diagonal(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+                return np.array(
+                    [chain_inverse_dynamics(rows, pose, np.zeros(n), np.eye(n)[j], zero)[j] for j in range(n)]
+                )
 
-        me, mh = diagonal(self.exo_chain), diagonal(self.arm_chain)
-        return me, mh, me + mh
+            me, mh = diagonal(self.exo_chain), diagonal(self.arm_chain)
+            out = me, mh, me + mh
+        for a in out:
+            a.setflags(write=False)
+        return out
 
-    def coupled_joints(self) -> tuple[CoupledJoint, ...]:
-        """Per-joint linearized exo-cuff-arm chains at the design pose (for stability checks)."""
-        me, mh, _ = self._inertia_diagonals()
+    @functools.cached_property
+    def _coupled(self) -> tuple[CoupledJoint, ...]:
+        me, mh, _ = self._inertia_diagonals
         damping = self.exo.damping if self.exo is not None else self.exo_damping
         return tuple(
             CoupledJoint(name, float(me[j]), float(mh[j]), self.cuff_stiffness[j], self.cuff_damping[j], damping[j])
             for j, name in enumerate(self.joint_names)
         )
 
+    def coupled_joints(self) -> tuple[CoupledJoint, ...]:
+        """Per-joint linearized exo-cuff-arm chains at the design pose (for stability checks; computed once)."""
+        return self._coupled
+
     def total_inertia(self) -> NDArray[np.float64]:
         """Diagonal of the arm-plus-exo mass matrix at the design pose, kg m^2, shape (n,)."""
-        return self._inertia_diagonals()[2]
+        return self._inertia_diagonals[2].copy()
 
 
 class Controller(ABC):

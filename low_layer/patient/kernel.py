@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from ..jit import compiled, inlined
 from ..layout import Layout
-from ..serial_chain import CHAIN_FIELDS, chain_inertia, chain_torques
+from ..serial_chain import CHAIN_FIELDS, chain_torques_and_inertia
 from .fatigue import step as fatigue_step
 from .intention import BELIEF_FIELDS, intention_command
 from .noise import noise_torque, ou_step
@@ -210,18 +210,18 @@ def chain_intention(
     # i_b (M ddq_ref + C) + g_b G in one Newton-Euler pass: the inertial terms are linear in ddq and the
     # velocity terms quadratic in dq, so the pass at (sqrt(i_b) dq_ref, i_b ddq_ref, g_b gravity) gives them
     ib, gb = c[_IB], c[_GB]
-    root, scaled, gravity = math.sqrt(ib), np.empty(n), np.empty(3)
-    velocity = np.empty(n)
+    root = math.sqrt(ib)
+    buf = np.empty(3 * n + 3 + n * n)  # one allocation for the step's vectors and M(q_ref)
+    scaled, velocity, damped, gravity = buf[:n], buf[n : 2 * n], buf[2 * n : 3 * n], buf[3 * n : 3 * n + 3]
+    inertia = buf[3 * n + 3 :].reshape((n, n))
     for j in range(n):
         velocity[j] = root * dq_ref[j]
         scaled[j] = ib * sensed[_DDQR, j]
     for i in range(3):
         gravity[i] = gb * c[_GX + i]
-    chain_torques(cj, _CHAIN, gravity, q_ref, velocity, scaled, out)
+    # the torques and M(q_ref) from one pass for the link frames at the reference
+    chain_torques_and_inertia(cj, _CHAIN, gravity, q_ref, velocity, scaled, out, inertia)
     # the damped velocity error, (M + dt Kd)^-1 M de: M de into `damped`, then M + dt Kd's Cholesky solve in place
-    inertia = np.empty((n, n))
-    chain_inertia(cj, _CHAIN, q_ref, inertia)
-    damped = np.empty(n)
     for i in range(n):
         acc = 0.0
         for k in range(n):

@@ -149,3 +149,21 @@ def test_the_inertia_is_the_torques_of_unit_accelerations():
     got = np.empty((3, 3))
     chain_inertia(chain_rows(model, ("j0", "j1", "j2")), 0, q, got)
     np.testing.assert_allclose(got, full[np.ix_(dofs, dofs)], atol=1e-12)
+
+
+@pytest.mark.parametrize("arm", ["arm_exo", "arm4"])
+def test_torques_and_inertia_in_one_pass_are_the_two_calls_bit_for_bit(arm):
+    """What the patient's intention calls each step: the same numbers as ``chain_torques`` and ``chain_inertia``."""
+    from low_layer.serial_chain import chain_inertia, chain_torques, chain_torques_and_inertia
+
+    model = build_model(arm=arm)
+    rows = chain_rows(model, arm_spec(arm).human_joints)
+    gravity = np.ascontiguousarray(model.opt.gravity)
+    n = rows.shape[0]
+    for q, dq, ddq in zip(*_states(n, k=8, seed=5), strict=True):
+        tau, inertia = np.empty(n), np.empty((n, n))
+        chain_torques_and_inertia(rows, 0, gravity, q, dq, ddq, tau, inertia)
+        want_tau, want_inertia = np.empty(n), np.empty((n, n))
+        chain_torques(rows, 0, gravity, q, dq, ddq, want_tau)
+        chain_inertia(rows, 0, q, want_inertia)
+        assert np.array_equal(tau, want_tau) and np.array_equal(inertia, want_inertia)
