@@ -9,7 +9,9 @@ ratio is taken within one repeat, so a shared, loaded machine slows both alike; 
 is the median of the per-repeat ratios. Wall time and process CPU time are both measured: on a
 machine shared with other jobs the wall time includes waiting for a core, the CPU time does not, so
 the CPU-time ratio is the steadier figure. The overhead (patient, controller, supervisor, sensing,
-trace, the block's setup and result) relative to the physics is the ratio minus 1. Then the CPU cost
+trace, the block's setup and result) relative to the physics is the ratio minus 1; the compiled loop
+alone (``run_periods``, timed inside each block) is printed after, with what the block spends outside it
+(setup, trace and metrics: a few milliseconds per block, most of it whatever its length). Then the CPU cost
 per call of the same parts through their Python API (``Patient.step``, ``divergence``, each
 controller's ``torque`` with ``Supervisor.filter``: one compiled kernel call each plus the argument
 conversions; the block loop itself runs them compiled, without these calls) beside the physics of
@@ -36,6 +38,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -79,14 +82,17 @@ def main() -> None:
 
     names = list(CONTROLLERS)
     block = partial(run_block, arm=args.arm)
+    loop_cpu = _time_the_loop()
     for name in names:  # warm the caches (compiled model, gain designs)
         block(name, "active", args.patient, duration=1.0)
     bare_t: list[tuple[float, float]] = []
     block_t: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
+    loop_t: dict[str, list[float]] = {n: [] for n in names}
     for _ in range(args.repeats):
         bare_t.append(_time(bare))
         for name in names:
             block_t[name].append(_time(partial(block, name, "active", args.patient, duration=args.duration)))
+            loop_t[name].append(loop_cpu[-1])
 
     print(
         f"arm {args.arm!r} ({physics.spec.n_joints} joints), {args.duration:g} s block, "
@@ -110,9 +116,34 @@ def main() -> None:
             f"  run_block {name:18s} {w * 1e3:6.1f}ms {args.duration / w:9.0f}x {rw:6.2f} | "
             f"{c * 1e3:6.1f}ms {args.duration / c:9.0f}x {rc:6.2f}"
         )
+    print("  of which the compiled loop alone (CPU; the rest is the block's setup and its trace and metrics):")
+    for name in names:
+        lc = med(loop_t[name])
+        rl = med(t / b[1] for t, b in zip(loop_t[name], bare_t, strict=True))
+        rest = med(t[1] - x for t, x in zip(block_t[name], loop_t[name], strict=True))
+        print(f"    {name:28s} loop {lc * 1e3:6.1f}ms ratio {rl:5.2f}; outside the loop {rest * 1e3:5.2f}ms per block")
     per_call(args.patient, n_phys, bc, args.arm)
     if args.compile:
         compile_cost()
+
+
+def _time_the_loop() -> list[float]:
+    """Record the CPU time of each call of the compiled block loop (``low_layer.stepping.run_periods``).
+
+    Measurement only: the loop is called through a timing wrapper (one Python call per block), so that
+    the loop's own cost can be told from the block's setup and results around it.
+    """
+    from low_layer import stepping
+
+    loop, times = stepping.run_periods, []
+
+    def timed(*args: Any) -> None:
+        c0 = time.process_time()
+        loop(*args)
+        times.append(time.process_time() - c0)
+
+    stepping.run_periods = timed  # type: ignore[assignment]
+    return times
 
 
 def _filtered(sup: Supervisor, ctrl: Controller, obs: Observation, fallback: Callable[[Observation], Pair]) -> Pair:
