@@ -160,14 +160,20 @@ class TrialConfig:
             object.__setattr__(self, "days_since_stroke", (lo, hi))
         if self.arm not in ARMS:
             raise TrialError(f"TrialConfig.arm: unknown arm {self.arm!r}; known: {list(ARMS)}")
-        try:
-            endpoint(self.endpoint)
+        try:  # a name in the registry, given by the probe this arm runs
+            endpoint(self.endpoint).check_probe("planar" if ARMS[self.arm].closed_form else "3d")
         except EndpointError as exc:
             raise TrialError(str(exc)) from None
         if self.uncertainty != 0 or isinstance(self.uncertainty, bool):
             object.__setattr__(
                 self, "uncertainty", rules.UNCERTAINTY.check(self.uncertainty, "--uncertainty", TrialError)
             )
+            if not endpoint(self.endpoint).fm_scale:
+                raise TrialError(
+                    f"--uncertainty: the robust conclusions judge differences against the FM-UE's MCID, and the "
+                    f"endpoint {self.endpoint!r} is not on the FM-UE scale (use fm_proxy_change, fm_ue_true_change "
+                    "or fm_ue_change)"
+                )
 
     @property
     def represents(self) -> float:

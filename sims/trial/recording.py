@@ -118,8 +118,8 @@ def trial_markdown(report: Mapping[str, Any]) -> str:
     lines = [metadata_markdown(head, "CaMDP virtual trial", "Trial")]
     comps = report.get("comparisons") or []
     if comps:
-        measure = endpoint(report["endpoint"]).label
-        lines += [f"## Paired comparisons (a - b, {measure} points)", "", "| a | b | difference | 95 % t CI | p |",
+        measure = endpoint(report["endpoint"]).quantity
+        lines += [f"## Paired comparisons (a - b, {measure})", "", "| a | b | difference | 95 % t CI | p |",
                   "| --- | --- | --- | --- | --- |"]  # fmt: skip
         for c in comps:
             lo, hi = c["ci"]

@@ -240,7 +240,7 @@ def _summary(report: Mapping[str, Any]) -> str:
         "Student-t 95 % over patients; differences are paired (same patients, same seeds). Dose, fatigue and rests "
         "are per-patient totals shown as median (min-max) over patients, never an interval below 0.",
         "",
-        f"| policy | endpoint ({endpoint(report['endpoint']).label} points) | n | active repetitions | active minutes "
+        f"| policy | endpoint ({endpoint(report['endpoint']).quantity}) | n | active repetitions | active minutes "
         "| mean fatigue MF "
         "| safety stops | rests |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -372,7 +372,8 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
     names = list(report["policies"])
     color = policy_colors(names)
     label = short_labels(names)
-    measure = endpoint(report["endpoint"]).label
+    primary = endpoint(report["endpoint"])
+    measure = primary.label
     labels = report["assessments"]
     x = np.arange(len(labels))
     tick_rot: dict[str, Any] = {"rotation": 30, "ha": "right"} if len(labels) > 5 else {}
@@ -442,7 +443,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
                        marker=_MARKERS[i % len(_MARKERS)], zorder=2 + i)  # fmt: skip
     ax.axhline(0, color="0.5", lw=0.8)
     ax.set_xlabel("active repetitions over the course (dose)")
-    ax.set_ylabel(f"{measure} change, baseline to post (points)")
+    ax.set_ylabel(f"{measure} {primary.what}, baseline to post ({primary.unit})")
     ax.set_title("Gain against dose (one point per patient and policy)", fontsize=10)
     fig.legend(fontsize=8, loc="outside right upper", title="policy", title_fontsize=8)
     fig.savefig(out / "gain_vs_dose.png", dpi=150)
@@ -464,7 +465,7 @@ def _plots(out: Path, report: Mapping[str, Any], courses: Courses) -> list[str]:
         ax.set_ylim(-0.7, len(comps) - 0.3)
         lim = max(abs(v) for c in comps for v in (c["diff"], *(b for b in c["ci"] if b is not None)))
         ax.set_xlim(-1.1 * lim, 1.1 * lim)
-        ax.set_xlabel(f"endpoint difference, first minus second ({measure} points; 95 % t CI)")
+        ax.set_xlabel(f"endpoint difference, first minus second ({primary.quantity}; 95 % t CI)")
         ax.annotate("\u2190 favours the second", (0.49, 1.0), xycoords="axes fraction", xytext=(0, 4),
                     textcoords="offset points", ha="right", va="bottom", fontsize=8, color="0.3")  # fmt: skip
         ax.annotate("favours the first \u2192", (0.51, 1.0), xycoords="axes fraction", xytext=(0, 4),
