@@ -10,10 +10,8 @@ are written atomically, and ``--resume`` runs only what is missing. The reports
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor, ThreadPoolExecutor
-from contextlib import ExitStack
+from concurrent.futures import Executor
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -26,10 +24,11 @@ from sims.replication.protocol import Arm, Protocol, load_protocol
 from sims.replication.report import write_report
 from sims.replication.results import PatientCourse
 from sims.replication.therapy import policy_name, session_practice
-from sims.runtime.directory import check_resume, input_digests, open_study, record_start
+from sims.runtime.directory import input_digests
 from sims.runtime.files import staged_outputs
 from sims.runtime.store import ResultStore, TaskOutcome
-from sims.runtime.tasks import Task, run_tasks
+from sims.runtime.study import run_study
+from sims.runtime.tasks import Task
 from sims.trial.config import SESSION_PRACTICE, TrialConfig, TrialError
 from sims.trial.policies import parse_policy
 from sims.trial.runner import default_spec_path
@@ -264,19 +263,11 @@ def run_replication(
     _policies(config)
     digests = input_digests({f"protocol {p.name}": p.path for p in config.protocols}, error=ReplicationError)
 
-    def check(store: ResultStore) -> None:
-        check_resume(store, config=config.as_dict(), inputs=digests, resume=resume, error=ReplicationError,
-                     unit="patient")  # fmt: skip
-
-    with open_study(out, study="replication", error=ReplicationError, check=check) as store:
-        record_start(store, config=config.as_dict(), inputs=digests)
-        t0 = time.perf_counter()
-        with ExitStack() as stack:
-            ex = executor if executor is not None else stack.enter_context(ThreadPoolExecutor(1))
-            outcomes = run_tasks(ex, iter_tasks(config, course_fn), store, retries=config.retries,
-                                 progress=progress, desc="patients", on_event=note,
-                                 total=task_count(config))  # fmt: skip
-        wall = time.perf_counter() - t0
+    with run_study(out, study="replication", error=ReplicationError, config=config.as_dict(), inputs=digests,
+                   resume=resume, unit="patient", tasks=iter_tasks(config, course_fn), executor=executor,
+                   retries=config.retries, progress=progress, desc="patients", on_event=note,
+                   total=task_count(config)) as run:  # fmt: skip
+        store, outcomes, wall = run.store, run.outcomes, run.wall_seconds
         courses = _collect(store, config)
         with staged_outputs(out) as stage:
             report = write_report(stage, config, courses, outcomes, wall_seconds=wall, plots=plots)

@@ -13,10 +13,8 @@ missing courses; its outputs are then the same bytes as an uninterrupted run's.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
-from concurrent.futures import Executor, ThreadPoolExecutor
-from contextlib import ExitStack
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,10 +23,10 @@ import numpy as np
 
 from high_layer.spec import load_camdp
 from low_layer.patient.recovery.card import CARD_PATH
-from sims.runtime.directory import check_resume, input_digests, open_study, record_start
+from sims.runtime.directory import input_digests
 from sims.runtime.files import staged_outputs
 from sims.runtime.store import ResultStore, TaskOutcome
-from sims.runtime.tasks import run_tasks
+from sims.runtime.study import run_study
 from sims.sensitivity.analysis import CONFIDENCE, indices
 from sims.sensitivity.config import SensitivityConfig, SensitivityError
 from sims.sensitivity.report import write_report
@@ -237,25 +235,18 @@ def run_sensitivity(
     x = design(space.problem(), config.method, config.budget, seed=config.seed, levels=config.levels)
     assert len(x) == sample_count(config.method, config.budget, len(space.names))
 
-    def check(store: ResultStore) -> None:
-        check_resume(store, config=config.as_dict(), inputs=digests, resume=resume, error=SensitivityError,
-                     unit="course")  # fmt: skip
-
-    with open_study(out, study="sensitivity", error=SensitivityError, check=check) as store:
-        record_start(store, config=config.as_dict(), inputs=digests, samples=len(x))
-        t0 = time.perf_counter()
-        with ExitStack() as stack:
-            ex = executor if executor is not None else stack.enter_context(ThreadPoolExecutor(1))
-            course = _course_config(config)
-            if config.protocol is None:
-                tasks = iter_tasks(course, space, x, policies, course_fn or run_sensitivity_course)
-            else:
-                protocol, index = config.schedule()
-                tasks = iter_protocol_tasks(protocol, index, course, config.policies, space, x, policies,
-                                            config.patients, course_fn or run_protocol_course)  # fmt: skip
-            outcomes = run_tasks(ex, tasks, store, retries=config.retries, progress=progress, desc="courses",
-                                 on_event=note, total=len(x) * config.patients * 2)  # fmt: skip
-        wall = time.perf_counter() - t0
+    course = _course_config(config)
+    if config.protocol is None:
+        tasks = iter_tasks(course, space, x, policies, course_fn or run_sensitivity_course)
+    else:
+        protocol, index = config.schedule()
+        tasks = iter_protocol_tasks(protocol, index, course, config.policies, space, x, policies,
+                                    config.patients, course_fn or run_protocol_course)  # fmt: skip
+    with run_study(out, study="sensitivity", error=SensitivityError, config=config.as_dict(), inputs=digests,
+                   resume=resume, unit="course", tasks=tasks, executor=executor,
+                   on_start=lambda store: {"samples": len(x)}, retries=config.retries, progress=progress,
+                   desc="courses", on_event=note, total=len(x) * config.patients * 2) as run:  # fmt: skip
+        store, outcomes, wall = run.store, run.outcomes, run.wall_seconds
         y, missing = answers(store, config, len(x))
         report = None
         if not missing:

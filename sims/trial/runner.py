@@ -20,10 +20,8 @@ files (spec, policy files) of the same content.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import Executor, ThreadPoolExecutor
-from contextlib import ExitStack
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,10 +37,11 @@ from sims.designs import DEFAULT_DESIGN, DESIGNS
 from sims.designs.clinical import PARTICIPATION_LABELS
 from sims.options import BATCH
 from sims.runtime.cohort import cohort_patient
-from sims.runtime.directory import check_resume, input_digests, open_study, record_start
+from sims.runtime.directory import input_digests
 from sims.runtime.files import staged_outputs
 from sims.runtime.store import ResultStore, TaskOutcome
-from sims.runtime.tasks import Task, run_tasks
+from sims.runtime.study import run_study
+from sims.runtime.tasks import Task
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import CourseTask, run_course, run_course_group
 from sims.trial.endpoints import endpoint
@@ -292,7 +291,6 @@ def run_trial(
     plan_sha = plan_digest(plan)
 
     def check(store: ResultStore) -> None:
-        check_resume(store, config=config.as_dict(), inputs=digests, resume=resume, error=TrialError, unit="course")
         planned = store.manifest.get("analysis_plan_sha256")
         if planned is not None and planned != plan_sha:
             raise TrialError(
@@ -307,21 +305,24 @@ def run_trial(
                 f"finished tasks are groups of {ran} courses); resume with --batch {ran}"
             )
 
-    with open_study(out, study="trial", error=TrialError, check=check) as store:
-        written = store.manifest.get("analysis_plan_written")
-        if written is None:  # a trial that started before its version wrote plans says so
+    written = ""
+
+    def write_plan(store: ResultStore) -> dict[str, Any]:
+        """The analysis plan, fixed before the first course runs, and when it was written."""
+        nonlocal written
+        recorded = store.manifest.get("analysis_plan_written")
+        if recorded is None:  # a trial that started before its version wrote plans says so
             done = sum(e.get("status") == "ok" for e in store.manifest["tasks"].values())  # finished, not all tasks
-            written = "before the first course" if not done else f"at a resume, after {done} tasks had finished"
-        record_start(store, config=config.as_dict(), inputs=digests, batch=batch, analysis_plan_sha256=plan_sha,
-                     analysis_plan_written=written)  # fmt: skip
-        atomic_write_json(out / PLAN_FILE, plan, indent=2)  # the plan, fixed before the first course runs
-        t0 = time.perf_counter()
-        with ExitStack() as stack:
-            ex = executor if executor is not None else stack.enter_context(ThreadPoolExecutor(1))
-            outcomes = run_tasks(ex, iter_tasks(config, batch, policies, course_fn), store, retries=config.retries,
-                                 progress=progress, desc="courses", on_event=note,
-                                 total=task_count(config, batch))  # fmt: skip
-        wall = time.perf_counter() - t0
+            recorded = "before the first course" if not done else f"at a resume, after {done} tasks had finished"
+        written = str(recorded)
+        atomic_write_json(out / PLAN_FILE, plan, indent=2)
+        return {"batch": batch, "analysis_plan_sha256": plan_sha, "analysis_plan_written": written}
+
+    with run_study(out, study="trial", error=TrialError, config=config.as_dict(), inputs=digests, resume=resume,
+                   unit="course", tasks=iter_tasks(config, batch, policies, course_fn), executor=executor,
+                   check=check, on_start=write_plan, retries=config.retries, progress=progress, desc="courses",
+                   on_event=note, total=task_count(config, batch)) as run:  # fmt: skip
+        store, outcomes, wall = run.store, run.outcomes, run.wall_seconds
         courses = _collect(store, config, batch)
         if batch > 1:  # one outcome per course, as without batching (a group's courses share its outcome)
             outcomes = [

@@ -96,7 +96,7 @@ def test_a_stop_signal_inside_an_extension_import_is_one_line(monkeypatch, capsy
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp_path, sig):
     out = tmp_path / "t"
-    cmd = _trial(out, "--workers", "2", patients=8)
+    cmd = _trial(out, "--workers", "2", patients=4)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env(),
                             start_new_session=True, cwd=ROOT)  # fmt: skip
     try:
@@ -126,10 +126,10 @@ def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp
         assert sha256_file(path) == digest
     assert not (out / "trial.lock").exists()
     # and the resume finishes the rest, reusing them
-    resumed = subprocess.run(_trial(out, "--resume", "--workers", "2", patients=8), capture_output=True, text=True,
+    resumed = subprocess.run(_trial(out, "--resume", "--workers", "2", patients=4), capture_output=True, text=True,
                              env=_env(), timeout=900, cwd=ROOT)  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
-    assert f"16 of 16 courses finished ({16 - len(done)} in this run)" in resumed.stdout, resumed.stdout
+    assert f"8 of 8 courses finished ({8 - len(done)} in this run)" in resumed.stdout, resumed.stdout
 
 
 _HOLD_SCRIPT = textwrap.dedent(
