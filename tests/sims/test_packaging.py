@@ -155,3 +155,16 @@ def test_installed_wheel_runs_the_console_commands(installed, tmp_path):
     paper = _run(installed, tmp_path, camdp, "paper", "--out", "paper")
     assert paper.returncode == 0, paper.stdout[-2000:] + paper.stderr[-2000:]
     assert (tmp_path / "paper" / "report.json").is_file()
+
+
+def test_the_repository_tracks_no_symbolic_link():
+    """A link committed by accident (a local ``runs -> /somewhere``) would dangle in every user's clone.
+
+    ``camdp episode`` writes ``runs/episode.rrd`` by default: through a dangling ``runs`` link the
+    quick start fails on a fresh machine while passing on the machine that made the link.
+    """
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    listed = subprocess.run(["git", "ls-files", "-s"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    links = [line.split("\t", 1)[1] for line in listed.splitlines() if line.startswith("120000 ")]
+    assert not links, f"tracked symbolic links: {links}"
