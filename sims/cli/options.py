@@ -121,6 +121,9 @@ def _first_file_ancestor(path: Path) -> Path | None:
 
 
 def _check_parent(option: str, path: Path) -> None:
+    for p in (path, *path.parents):  # a dangling link would end the command later in "File exists"
+        if p.is_symlink() and not p.exists():
+            raise UsageError(f"{option} {path}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
     blocker = _first_file_ancestor(path)
     if blocker is not None:
         raise UsageError(f"{option} {path}: {blocker} is a file, not a directory")

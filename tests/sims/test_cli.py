@@ -47,6 +47,7 @@ def files(tmp_path: Path) -> Path:
     """A directory with good and bad inputs; tests check that nothing new appears in it."""
     (tmp_path / "afile").write_text("x")
     (tmp_path / "adir").mkdir()
+    (tmp_path / "gone").symlink_to(tmp_path / "nowhere")  # a dangling link
     save_camdp(paper_example(), tmp_path / "paper.json")
     (tmp_path / "deep.json").write_text("[" * 5000 + "]" * 5000)
     pol = json.loads(POLICY.read_text())
@@ -174,6 +175,7 @@ def test_broken_pipe_is_a_quiet_exit(tmp_path):
         (["--policy", "{d}/deep900.json"], ["deep900.json", "pi0[0][0]"]),
         (["--out", "{d}/adir"], ["--out", "adir: is a directory"]),
         (["--out", "{d}/afile/sub/ep.rrd"], ["--out", "afile is a file, not a directory"]),
+        (["--out", "{d}/gone/ep.rrd"], ["--out", "gone is a symbolic link to", "nowhere, which does not exist"]),
         (["--out", "{d}"], ["--out"]),
     ],
 )
