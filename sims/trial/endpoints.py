@@ -148,6 +148,8 @@ class _Registry(Mapping[str, Endpoint]):
 
 #: Every endpoint by name: those registered with :func:`register_endpoint` and the change of every
 #: measure of :data:`sims.trial.measures.MEASURES` (read-only).
+#:
+#: :meta hide-value:
 ENDPOINTS: Final[Mapping[str, Endpoint]] = _Registry()
 #: The endpoint of a trial that names none.
 DEFAULT_ENDPOINT: Final = "fm_proxy_change"

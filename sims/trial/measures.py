@@ -113,6 +113,8 @@ class Measure:
 
 _MEASURES: dict[str, Measure] = {}
 #: Every measure by name (read-only; :func:`register_measure` adds one).
+#:
+#: :meta hide-value:
 MEASURES: Final = MappingProxyType(_MEASURES)
 
 
