@@ -59,10 +59,6 @@ from sims.trial.runner import run_trial
 __all__ = ["add_arguments", "interrupted_hint", "run"]
 
 
-#: The endpoints on the FM-UE scale, named first in the help.
-_FM_ENDPOINTS = ("fm_proxy_change", "fm_ue_true_change", "fm_ue_change")
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``camdp trial``."""
     parser.add_argument("--patients", type=count(2), required=True, help="cohort size (>= 2)")
@@ -81,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="primary endpoint: fm_proxy_change (the probe's continuous proxy, default), fm_ue_true_change (FM-UE "
         "without rater error), fm_ue_change (FM-UE as rated), or the change of another probe measure (positive is "
-        f"better): {', '.join(n for n in ENDPOINTS if n not in _FM_ENDPOINTS)}",
+        f"better): {', '.join(n for n, e in ENDPOINTS.items() if not e.fm_scale)}",
     )
     parser.add_argument(
         "--block-duration",

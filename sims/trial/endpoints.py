@@ -129,21 +129,23 @@ _TIMES = (
 _ENDPOINTS: dict[str, Endpoint] = {}
 
 
-class _Registry(Mapping[str, Endpoint]):
-    """The registered endpoints, then one per registered measure (read-only, always current)."""
+def _known() -> dict[str, Endpoint]:
+    """The registered endpoints, then one per registered measure whose name none of them takes."""
+    derived = {m.endpoint_name: m for m in MEASURES.values()}
+    return _ENDPOINTS | {k: _measure_endpoint(m) for k, m in derived.items() if k not in _ENDPOINTS}
 
-    def _all(self) -> dict[str, Endpoint]:
-        derived = {m.endpoint_name: m for m in MEASURES.values()}
-        return _ENDPOINTS | {k: _measure_endpoint(m) for k, m in derived.items() if k not in _ENDPOINTS}
+
+class _Registry(Mapping[str, Endpoint]):
+    """:func:`_known` as a read-only mapping, always current."""
 
     def __getitem__(self, name: str) -> Endpoint:
-        return self._all()[name]
+        return _known()[name]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._all())
+        return iter(_known())
 
     def __len__(self) -> int:
-        return len(self._all())
+        return len(_known())
 
 
 #: Every endpoint by name: those registered with :func:`register_endpoint` and the change of every
@@ -167,7 +169,7 @@ def register_endpoint(new: Endpoint) -> Endpoint:
 
 def endpoint(name: str, option: str = "--endpoint") -> Endpoint:
     """The endpoint called ``name``; an unknown one is refused naming ``option`` and the known ones."""
-    known = dict(ENDPOINTS)
+    known = _known()
     if name not in known:
         raise EndpointError(f"{option}: unknown endpoint {name!r}; known: {', '.join(sorted(known))}")
     return known[name]
