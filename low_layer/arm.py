@@ -231,8 +231,31 @@ class ArmExo:
         self.human_range = m.jnt_range[[m.joint(n).id for n in spec.human_joints]].copy()
         self.exo_range = m.jnt_range[[m.joint(n).id for n in spec.exo_joints]].copy()
         self.exo_torque_limit = m.actuator_ctrlrange[self._eu, 1].copy()
+        for a in (self._hq, self._eq, self._hv, self._ev, self._hu, self._eu, self._ten, self._bodies,
+                  self.human_range, self.exo_range, self.exo_torque_limit):  # fmt: skip
+            a.setflags(write=False)  # shared by the arm's twins
         self._warnings_seen = np.zeros(len(self.data.warning), dtype=np.int64)
         self.reset()
+
+    def twin(self, data: mujoco.MjData | None = None) -> ArmExo:
+        """Another arm of this model and spec, at the home keyframe, without looking its addresses up again.
+
+        Parameters
+        ----------
+        data : mujoco.MjData, optional
+            A data of this model to reuse (reset here: nothing of its past stays); default a new one.
+
+        Returns
+        -------
+        ArmExo
+            Sharing this arm's model, spec, index and ranges (read-only), with its own ``MjData``.
+        """
+        twin = object.__new__(ArmExo)
+        twin.__dict__.update(self.__dict__)
+        twin.data = mujoco.MjData(self.model) if data is None else data
+        twin._warnings_seen = np.zeros(len(twin.data.warning), dtype=np.int64)
+        twin.reset()
+        return twin
 
     # state -----------------------------------------------------------------------------------
     def reset(self, qpos: ArrayLike | None = None, qvel: ArrayLike | None = None, keyframe: str = "home") -> None:

@@ -61,15 +61,16 @@ def block_metrics(
     w_pat = np.maximum(tau_v * dq, 0.0).sum(axis=0)
     w_exo = np.maximum(tau_i * dq, 0.0).sum(axis=0)
     share = np.where(w_pat + w_exo > 0, w_pat / np.maximum(w_pat + w_exo, 1e-300), 0.0)
+    abs_i = np.abs(tau_i)
     return BlockMetrics(
         tracking_rmse=_finite(math.sqrt(_mean((q - q_ref) ** 2))),
         patient_effort=_finite(_mean(np.abs(tau_v))),
         exo_effort=_finite(_mean(np.abs(tau_e))),
         fatigue=_finite(fatigue),
-        peak_interaction_torque=_finite(_peak(np.abs(tau_i))),
+        peak_interaction_torque=_finite(_peak(abs_i)),
         active_rom=_finite(np.mean(rom * share)),
         rom=_finite(np.mean(rom)),
-        mean_interaction_torque=_finite(_mean(np.abs(tau_i))),
+        mean_interaction_torque=_finite(_mean(abs_i)),
         reflex_torque=_finite(_mean(np.abs(tau_r))),
         assistance=_finite(assistance),
         effort_level=_finite(effort_level),

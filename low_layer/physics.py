@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
+from typing import Final
 
 import mujoco
 import numpy as np
@@ -38,6 +39,38 @@ class BlockPhysics:
     plant: Plant
     spec: ArmSpec = ARMS[DEFAULT_ARM]
     patient_arm: PatientArm = PLANAR_ARM
+
+    def arm(self) -> ArmExo:
+        """An arm of this model at its home keyframe, for one block: its ``MjData`` spare (:meth:`recycle`) or new.
+
+        Building an ``MjData`` and looking the arm's addresses up cost more than resetting a spare data
+        (about 0.5 ms against a few microseconds on ``arm4``); a reset data is a new one's equal, so a
+        block's result does not depend on which it got.
+        """
+        try:
+            data = self._spare.pop()
+        except IndexError:  # none spare (or another thread took the last)
+            data = None
+        return self._template.twin(data)
+
+    def recycle(self, arm: ArmExo) -> None:
+        """Keep ``arm``'s ``MjData`` for a later :meth:`arm` (``arm`` is not to be used after this)."""
+        if arm.model is self.model and arm.data is not self._template.data and len(self._spare) < SPARE_DATA:
+            self._spare.append(arm.data)
+
+    @cached_property
+    def _template(self) -> ArmExo:
+        """The arm whose addresses and ranges :meth:`arm` shares."""
+        return ArmExo(self.model, self.spec)
+
+    @cached_property
+    def _spare(self) -> list[mujoco.MjData]:
+        """Data of finished blocks, reset before reuse."""
+        return []
+
+
+#: Spare ``MjData`` a :class:`BlockPhysics` keeps at most (one per block of a batch run at once).
+SPARE_DATA: Final = 64
 
 
 @lru_cache(maxsize=32)

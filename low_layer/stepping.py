@@ -81,6 +81,8 @@ class BlockSetup:
     memory : dict
         Controller states carried over, by controller name.
     qpos_start : ndarray, shape (nq,)
+    physics : BlockPhysics
+        The compiled model the arm is of (its ``MjData`` goes back to it when the block has run).
     """
 
     controller: str
@@ -97,6 +99,7 @@ class BlockSetup:
     substeps: NDArray[np.intp]
     memory: dict[str, ControllerState]
     qpos_start: NDArray[np.float64]
+    physics: BlockPhysics
 
     @property
     def periods(self) -> int:
@@ -120,7 +123,7 @@ def setup_block(
 
     The arguments are :func:`~low_layer.block.run_block`'s, checked (:func:`~low_layer.block.check_block_args`).
     """
-    arm = ArmExo(physics.model, physics.spec)
+    arm = physics.arm()
     n = physics.spec.n_joints
     state_in = LowLevelState(PatientState.fresh(n), tau_exo=np.zeros(n)) if state is None else state
     _check_state(state_in, arm)
@@ -150,7 +153,21 @@ def setup_block(
     steps = physics_steps(n_ctrl, physics.model.opt.timestep)
     fallback = Transparent(None, plant)
     return BlockSetup(
-        name, strat, params, float(duration), int(seed), arm, pat, ctrl, fallback, sup, ref, steps, memory, arm.qpos()
+        name,
+        strat,
+        params,
+        float(duration),
+        int(seed),
+        arm,
+        pat,
+        ctrl,
+        fallback,
+        sup,
+        ref,
+        steps,
+        memory,
+        arm.qpos(),
+        physics,
     )
 
 
@@ -178,7 +195,11 @@ def _index(setups: Sequence[BlockSetup]) -> NDArray[np.intp]:
 
 
 def simulate(setups: Sequence[BlockSetup]) -> list[BlockResult]:
-    """Run set-up blocks together; the result of each, in order (each as if run alone, bit for bit)."""
+    """Run set-up blocks together; the result of each, in order (each as if run alone, bit for bit).
+
+    The setups are spent: their arms' ``MjData`` go back to their physics (:meth:`BlockPhysics.recycle`)
+    for later blocks.
+    """
     if not setups:
         return []
     index = _index(setups)
@@ -245,7 +266,10 @@ def simulate(setups: Sequence[BlockSetup]) -> list[BlockResult]:
         np.array([s.controller_obj.kind for s in setups], dtype=np.intp),
     )
     del keep
-    return [_result(s, records[i], rows[i], _events(s, rows[i], stops[i])) for i, s in enumerate(setups)]
+    results = [_result(s, records[i], rows[i], _events(s, rows[i], stops[i])) for i, s in enumerate(setups)]
+    for s in setups:  # the blocks are done with their data
+        s.physics.recycle(s.arm)
+    return results
 
 
 def _events(s: BlockSetup, row: NDArray[np.float64], stop: NDArray[np.float64]) -> list[BlockEvent]:
@@ -272,6 +296,11 @@ def _events(s: BlockSetup, row: NDArray[np.float64], stop: NDArray[np.float64]) 
     return events
 
 
+def _columns(a: NDArray[np.float64], index: Sequence[int], offset: int = 0) -> NDArray[np.float64]:
+    """Columns ``offset + index`` of a 2-D array, a contiguous copy (numpy's take is faster than copying a slice)."""
+    return a[:, [offset + k for k in index]]
+
+
 def _trace(
     s: BlockSetup, rc: NDArray[np.float64], rp: NDArray[np.float64], rf: NDArray[np.float64], n: int
 ) -> BlockTrace:
@@ -279,38 +308,44 @@ def _trace(
     m, ix = s.arm.model, s.arm.index
     nq, nv, nb, nj = m.nq, m.nv, m.nbody, len(ix.human_qpos)
     rc, rp, rf = rc[:n], rp[: -(-n // PATIENT_EVERY)], rf[: -(-n // POSE_EVERY)]
-    qpos, qvel = rc[:, :nq], rc[:, nq : nq + nv]
+    hv = ix.human_dof
+    # the cuffs' torque on the human joints (elementwise: computed on those columns alone)
     tau_int = cuff_torques(
-        np.ascontiguousarray(rc[:, nq + nv : nq + 2 * nv]), np.ascontiguousarray(qvel), m.dof_damping
+        _columns(rc, hv, nq + nv), _columns(rc, hv, nq), np.ascontiguousarray(m.dof_damping[list(hv)])
     )
     nf = len(FATIGUE_RECORD) * nj
     ma_mf = rf[:, :nf].reshape(-1, nj, len(FATIGUE_RECORD))  # (frame, joint, [MA, MF])
-    fractions = np.stack([ma_mf[..., 0], 1.0 - ma_mf[..., 0] - ma_mf[..., 1], ma_mf[..., 1]], axis=-1)
-    bodies = list(ix.bodies)
+    # (frame, held period, joint, [MA, MR, MF]): each frame's fractions held until the next frame
+    fatigue = np.empty((ma_mf.shape[0], POSE_EVERY, nj, 3))
+    ma, mf = ma_mf[:, None, :, 0], ma_mf[:, None, :, 1]
+    fatigue[..., 0], fatigue[..., 1], fatigue[..., 2] = ma, 1.0 - ma - mf, mf
+    poses = rf[:, nf:]
 
     def held(name: str) -> NDArray[np.float64]:
         col = PATIENT_RECORD.index(name) * nj
         return readonly(np.repeat(rp[:, col : col + nj], PATIENT_EVERY, axis=0)[:n])
 
     c_tau = nq + 2 * nv
-
+    bodies = ix.bodies
     return BlockTrace(
         time=readonly(np.arange(n) * CONTROL_DT),
-        q=readonly(qpos[:, list(ix.human_qpos)]),
-        dq=readonly(qvel[:, list(ix.human_dof)]),
+        q=readonly(_columns(rc, ix.human_qpos)),
+        dq=readonly(_columns(rc, hv, nq)),
         q_ref=readonly(s.reference.q[:n]),
-        q_exo=readonly(qpos[:, list(ix.exo_qpos)]),
+        q_exo=readonly(_columns(rc, ix.exo_qpos)),
         tau_human=held("total"),
         tau_voluntary=held("voluntary"),
         tau_reflex=held("reflex"),
-        tau_exo=readonly(rc[:, c_tau : c_tau + nj].copy()),
-        tau_interaction=readonly(tau_int[:, list(ix.human_dof)]),
-        fatigue=readonly(np.repeat(fractions, POSE_EVERY, axis=0)[:n]),
-        assistance=readonly(rc[:, c_tau + nj].copy()),
+        tau_exo=readonly(_columns(rc, range(nj), c_tau)),
+        tau_interaction=readonly(tau_int),
+        fatigue=readonly(fatigue.reshape(-1, nj, 3)[:n]),
+        assistance=readonly(rc[:, c_tau + nj]),
         body_names=tuple(s.arm.spec.body_names),
         body_time=readonly(np.arange(0, n, POSE_EVERY) * CONTROL_DT),
-        body_pos=readonly(rf[:, nf : nf + 3 * nb].reshape(-1, nb, 3)[:, bodies]),
-        body_quat=readonly(rf[:, nf + 3 * nb :].reshape(-1, nb, 4)[:, bodies]),
+        body_pos=readonly(_columns(poses, [3 * b + k for b in bodies for k in range(3)]).reshape(-1, len(bodies), 3)),
+        body_quat=readonly(
+            _columns(poses, [4 * b + k for b in bodies for k in range(4)], 3 * nb).reshape(-1, len(bodies), 4)
+        ),
     )
 
 

@@ -33,6 +33,7 @@ from low_layer.errors import LowLayerError, is_number
 from ..anthropometry import anthropometry
 from ..arm import ArmExo
 from ..layout import Layout
+from ..memo import BoundedMemo
 from ..patient.joints import JOINT_KINDS
 from ..rigid import RigidModel, rigid_dynamics
 from ..serial_chain import chain_inverse_dynamics, chain_rows, largest_gravity
@@ -313,6 +314,15 @@ class Plant:
         return out
 
     @functools.cached_property
+    def designs(self) -> BoundedMemo[dict[str, object]]:
+        """The controller designs made on this plant, by controller class and parameters (:class:`Controller`).
+
+        A design depends on the plant and the parameters only; every block builds its controllers
+        anew (their state is the block's), so each design is made and checked once per plant.
+        """
+        return BoundedMemo()
+
+    @functools.cached_property
     def _coupled(self) -> tuple[CoupledJoint, ...]:
         me, mh, _ = self._inertia_diagonals
         damping = self.exo.damping if self.exo is not None else self.exo_damping
@@ -379,7 +389,25 @@ class Controller(ABC):
         n = len(plant.torque_limit)
         self._s, self._sj = STATE.pack({"assistance": 0.0, "memory": (0.0,) * n}, n)
         self._s[_ASSIST] = self._initial_assistance(state)
-        self._check_design()
+        self._design()
+
+    def _design(self) -> None:
+        """:meth:`_check_design`, or what it set on this plant with these parameters before (:attr:`Plant.designs`)."""
+        key = (type(self), self.params)
+        try:
+            made = self.plant.designs.get(key)
+        except TypeError:  # parameters that cannot be a key (a field holding a list): designed each time
+            self._check_design()
+            return
+        if made is None:
+            before = set(vars(self))
+            self._check_design()
+            made = {k: v for k, v in vars(self).items() if k not in before}
+            for v in made.values():  # shared by every controller of this design: read-only
+                if isinstance(v, np.ndarray):
+                    v.setflags(write=False)
+            self.plant.designs.put(key, made)
+        vars(self).update(made)
 
     @property
     def assistance(self) -> float:

@@ -58,6 +58,90 @@ _MA, _MF, _Z = STATE.indices("ma", "mf", "z")
 _F, _R = CONSTANTS.indices("fatigue_F", "fatigue_R")
 
 
+def patient_constants(
+    p: PatientParams, s: Strategy, dt: float, arm: PatientArm
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The constants of :func:`~.kernel.patient_step` (:data:`~.kernel.CONSTANTS`, scalars and per joint), read-only.
+
+    They depend on the patient, the strategy, the step and the arm only, and every block builds its
+    patient anew: they are computed once per arm for each (``p``, ``s``, ``dt``) and shared
+    (:attr:`~.joints.PatientArm.constants`).
+    """
+    key: tuple[PatientParams, Strategy, float] | None = (p, s, dt)
+    try:
+        made = arm.constants.get(key)
+    except TypeError:  # parameters that cannot be a key: computed each time
+        key, made = None, None
+    if made is not None:
+        return made
+    nj = arm.n_joints
+    belief = ArmBelief.from_body(p.body_mass, p.body_height)
+    u = IntentionUnit(p.kp, p.kd, belief, p.gravity_belief, p.inertia_belief, s.impedance_scale)
+    noise_a, noise_b = ou_coefficients(dt, p.noise_time_constant)
+    kinds = joint_kinds(arm.kinds)
+
+    def each(pair: Pair | tuple[float, ...]) -> tuple[float, ...]:
+        return per_joint(pair, kinds)
+
+    kp: object
+    kd: object
+    if arm.chain is None:  # the planar arm: the closed form's gains, as they are
+        kp, kd = u.kp, u.kd
+        chain: object = np.zeros((nj, len(CHAIN_FIELDS)))
+    else:
+        kp = tuple(g * x for g, x in zip(arm.gain_scale, each(u.kp.tolist()), strict=True))
+        kd = tuple(g * x for g, x in zip(arm.gain_scale, each(u.kd.tolist()), strict=True))
+        chain = arm.chain
+    belief_chain = {f"belief_{f}": tuple(np.asarray(chain)[:, i].tolist()) for i, f in enumerate(CHAIN_FIELDS)}
+    constants = {
+        **belief_chain,
+        "general": float(arm.chain is not None),
+        "gravity_x": arm.gravity[0],
+        "gravity_y": arm.gravity[1],
+        "gravity_z": arm.gravity[2],
+        **dict(zip(BELIEF_FIELDS, u.belief.tolist(), strict=True)),
+        "cocontraction": s.cocontraction,
+        "noise_cv": p.noise_cv,
+        "noise_floor": p.noise_floor,
+        "noise_a": noise_a,
+        "noise_b": noise_b,
+        "slacking_alpha": continuous_alpha(p.slacking_forgetting, dt, p.repetition_time),
+        "error_saturation": p.slacking_error_saturation,
+        "effort_floor": p.slacking_floor,
+        "forgetting": p.slacking_forgetting,
+        "adapt": float(s.slacking_adapts and p.slacking_mode == "continuous"),
+        "per_repetition": float(p.slacking_mode == "per_repetition" and s.slacking_adapts),
+        "dt": dt,
+        "rest_multiplier": p.rest_multiplier,
+        "rest_load": p.rest_load,
+        "synergy_coupling": p.synergy_coupling,
+        "synergy_threshold": p.synergy_threshold,
+        "synergy_abduction": _index(arm.kinds, "shoulder_abduction"),
+        "synergy_elbow": _index(arm.kinds, "elbow_flexion"),
+        "drive_compensation": arm.drive_compensation if p.drive_compensation is None else p.drive_compensation,
+        "kp": kp,
+        "kd": kd,
+        "drive": each(s.drive),
+        "tau_max": each(p.tau_max),
+        "strength": each(p.strength),
+        "reflex_gain": each(tuple(g * s.reflex_scale for g in p.reflex_gain)),
+        "reflex_threshold": each(p.reflex_threshold),
+        "reflex_angle": each(p.reflex_angle_threshold),
+        "stretch_direction": tuple(k.stretch_direction for k in kinds),
+        "tone_stiffness": each(p.tone_stiffness),
+        "tone_damping": each(p.tone_damping),
+        "rest_angle": tuple(k.rest_angle for k in kinds),
+        "fatigue_F": each(p.fatigue_F),
+        "fatigue_R": each(p.fatigue_R),
+    }
+    c, cj = CONSTANTS.pack(constants, nj)
+    c.setflags(write=False)
+    cj.setflags(write=False)
+    if key is not None:
+        arm.constants.put(key, (c, cj))
+    return c, cj
+
+
 class PatientTorque(NamedTuple):
     """Joint torques from the patient at one step, each shape (2,) ``(shoulder, elbow)``, N m.
 
@@ -172,67 +256,8 @@ class Patient:
         self.params: Final = p
         self.strategy: Final = s
         self.dt: Final = float(dt)
-        belief = ArmBelief.from_body(p.body_mass, p.body_height)
-        u = IntentionUnit(p.kp, p.kd, belief, p.gravity_belief, p.inertia_belief, s.impedance_scale)
-        noise_a, noise_b = ou_coefficients(self.dt, p.noise_time_constant)
-        kinds = joint_kinds(arm.kinds)
-
-        def each(pair: Pair | tuple[float, ...]) -> tuple[float, ...]:
-            return per_joint(pair, kinds)
-
-        kp: object
-        kd: object
-        if arm.chain is None:  # the planar arm: the closed form's gains, as they are
-            kp, kd = u.kp, u.kd
-            chain: object = np.zeros((nj, len(CHAIN_FIELDS)))
-        else:
-            kp = tuple(g * x for g, x in zip(arm.gain_scale, each(u.kp.tolist()), strict=True))
-            kd = tuple(g * x for g, x in zip(arm.gain_scale, each(u.kd.tolist()), strict=True))
-            chain = arm.chain
-        belief_chain = {f"belief_{f}": tuple(np.asarray(chain)[:, i].tolist()) for i, f in enumerate(CHAIN_FIELDS)}
-        constants = {
-            **belief_chain,
-            "general": float(arm.chain is not None),
-            "gravity_x": arm.gravity[0],
-            "gravity_y": arm.gravity[1],
-            "gravity_z": arm.gravity[2],
-            **dict(zip(BELIEF_FIELDS, u.belief.tolist(), strict=True)),
-            "cocontraction": s.cocontraction,
-            "noise_cv": p.noise_cv,
-            "noise_floor": p.noise_floor,
-            "noise_a": noise_a,
-            "noise_b": noise_b,
-            "slacking_alpha": continuous_alpha(p.slacking_forgetting, self.dt, p.repetition_time),
-            "error_saturation": p.slacking_error_saturation,
-            "effort_floor": p.slacking_floor,
-            "forgetting": p.slacking_forgetting,
-            "adapt": float(s.slacking_adapts and p.slacking_mode == "continuous"),
-            "per_repetition": float(p.slacking_mode == "per_repetition" and s.slacking_adapts),
-            "dt": self.dt,
-            "rest_multiplier": p.rest_multiplier,
-            "rest_load": p.rest_load,
-            "synergy_coupling": p.synergy_coupling,
-            "synergy_threshold": p.synergy_threshold,
-            "synergy_abduction": _index(arm.kinds, "shoulder_abduction"),
-            "synergy_elbow": _index(arm.kinds, "elbow_flexion"),
-            "drive_compensation": arm.drive_compensation if p.drive_compensation is None else p.drive_compensation,
-            "kp": kp,
-            "kd": kd,
-            "drive": each(s.drive),
-            "tau_max": each(p.tau_max),
-            "strength": each(p.strength),
-            "reflex_gain": each(tuple(g * s.reflex_scale for g in p.reflex_gain)),
-            "reflex_threshold": each(p.reflex_threshold),
-            "reflex_angle": each(p.reflex_angle_threshold),
-            "stretch_direction": tuple(k.stretch_direction for k in kinds),
-            "tone_stiffness": each(p.tone_stiffness),
-            "tone_damping": each(p.tone_damping),
-            "rest_angle": tuple(k.rest_angle for k in kinds),
-            "fatigue_F": each(p.fatigue_F),
-            "fatigue_R": each(p.fatigue_R),
-        }
         self.arm: Final = arm
-        self._c, self._cj = CONSTANTS.pack(constants, nj)
+        self._c, self._cj = patient_constants(p, s, self.dt, arm)
         fat = state.fatigue
         carried = {"effort": state.effort, "time": state.time, "slot": 0.0, "z": state.noise_state}
         self._x, self._xj = STATE.pack({**carried, "ma": fat[:, 0], "mf": fat[:, 2]}, nj)

@@ -16,6 +16,7 @@ flexed elbow (Brunnstrom 1970, *Movement Therapy in Hemiplegia*).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 from numpy.typing import NDArray
 
+from ..memo import BoundedMemo
 from ..serial_chain import CHAIN_FIELDS, chain_inverse_dynamics, chain_rows
 from .spasticity import REST_ANGLE, STRETCH_DIRECTION
 from .state import PatientError
@@ -142,6 +144,14 @@ class PatientArm:
     def n_joints(self) -> int:
         """Number of joints."""
         return len(self.kinds)
+
+    @functools.cached_property
+    def constants(self) -> BoundedMemo[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """The patients' kernel constants on this arm, by patient, strategy and step.
+
+        Kept by :func:`~low_layer.patient.generator.patient_constants`.
+        """
+        return BoundedMemo()
 
     @classmethod
     def of(cls, model: mujoco.MjModel, spec: ArmSpec, rows: NDArray[np.float64] | None = None) -> PatientArm:
