@@ -21,6 +21,10 @@ the reaches, hold drift, an NIHSS item-5 estimate and a Fugl-Meyer-like 0-66 pro
 :func:`supported_rest` is the rest between blocks a clinic uses, built from the same step as the
 positioning: the exo holds the arm where it is while the patient relaxes, so that a rest is never a
 limp arm in a transparent exo, and the next block starts with the exo already carrying the arm.
+
+:func:`fresh_probe` is the probe of a patient no block has touched yet (a study's baseline),
+remembered in the process: a trial's policies, and a sensitivity study's parameter samples, meet the
+same patient at enrolment with the same seed, so its baseline is run once.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from .anthropometry import ModelParameterError, anthropometry
 from .arm import ArmExo
 from .block import rest, run_block
 from .exercise import DEFAULT_EXERCISES, Exercise, JointExercise
+from .memo import BoundedMemo
 from .model import DEFAULT_ARM, arm_spec
 from .outcomes.probe_score import ProbeScore, score_probe
 from .patient import PATIENTS, PatientParams, PatientState
@@ -50,9 +55,11 @@ __all__ = [
     "POSITION_TIME",
     "PROBE_REACHES",
     "SETTLE_TIME",
+    "FRESH_PROBES_KEPT",
     "ProbeError",
-    "fresh_state",
     "SupportedRest",
+    "fresh_probe",
+    "fresh_state",
     "run_probe",
     "supported_rest",
 ]
@@ -99,6 +106,49 @@ def fresh_state(arm: str = DEFAULT_ARM) -> LowLevelState:
     except ModelParameterError as exc:
         raise ProbeError(str(exc)) from None
     return LowLevelState(PatientState.fresh(n), tau_exo=np.zeros(n))
+
+
+#: Fresh patients' probes a process keeps (:func:`fresh_probe`): a sensitivity study's whole cohort
+#: (its samples run patient after patient), a trial's patient under every policy.
+FRESH_PROBES_KEPT: Final = 64
+
+#: The probes of fresh patients run in this process (:func:`fresh_probe`), by patient, seed and arm.
+_FRESH_PROBES: Final[BoundedMemo[ProbeScore]] = BoundedMemo(FRESH_PROBES_KEPT)
+
+
+def fresh_probe(patient: str | PatientParams, seed: int = 0, *, arm: str = DEFAULT_ARM) -> ProbeScore:
+    """:func:`run_probe` of ``patient`` before any block (:func:`fresh_state`), run once per process for each input.
+
+    A probe is a function of the patient, the state it meets, the seed and the arm; on a fresh state
+    the patient's parameters, the seed and the arm say everything, so the score of an earlier call
+    with the same three is returned (the same object: a frozen score, to be read, not changed; its
+    arrays are read-only). The process keeps the last :data:`FRESH_PROBES_KEPT` of them.
+
+    Parameters
+    ----------
+    patient : str or PatientParams
+    seed : int
+    arm : str
+
+    Returns
+    -------
+    ProbeScore
+        Equal to ``run_probe(patient, fresh_state(arm), seed, arm=arm)``.
+    """
+    params = _params(patient)
+    key = (params, seed, arm)
+    try:
+        score = _FRESH_PROBES.get(key)
+    except TypeError:  # a patient that cannot be a key: run each time
+        return run_probe(params, fresh_state(arm), seed, arm=arm)
+    if score is None:
+        score = run_probe(params, fresh_state(arm), seed, arm=arm)
+        for f in dataclasses.fields(score):
+            value = getattr(score, f.name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+        _FRESH_PROBES.put(key, score)
+    return score
 
 
 def run_probe(

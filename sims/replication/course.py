@@ -36,7 +36,7 @@ import numpy as np
 
 from low_layer import LowLevelState, rest, run_block
 from low_layer.patient.recovery.dynamics import apply_recovery, between_sessions, initial_recovery_state
-from low_layer.probe import run_probe
+from low_layer.probe import fresh_probe, run_probe
 from sims.episode.backends import run_jobs
 from sims.errors import SimsError
 from sims.replication.population import MAX_CANDIDATES, candidate
@@ -113,7 +113,7 @@ def _screen(task: ReplicationTask, rater: int) -> tuple[Any, Any, Any, Any, int,
                                        dict(task.recovery_scale), task.population)  # fmt: skip
         rec = initial_recovery_state(patient, recovery)
         seed = course_seed(cfg, j, c, 0, _SCREEN)
-        probe = run_probe(apply_recovery(patient, rec), LowLevelState(), seed)
+        probe = fresh_probe(apply_recovery(patient, rec), seed)  # the same for every policy's screening
         fm = rated_fm_ue(probe, (seed, rater))
         if lo <= fm <= hi:
             return patient, recovery, rec, probe, fm, c + 1

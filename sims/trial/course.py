@@ -12,7 +12,9 @@ A course, for patient ``k`` under policy ``p``:
 
 - before session 1, and at the start of every session, the **unassisted probe**
   (:func:`low_layer.probe.run_probe`) on the patient as recovered so far; its NIHSS estimate sets the
-  CaMDP's starting abstract state (``Abstraction.initial_state``);
+  CaMDP's starting abstract state (``Abstraction.initial_state``). The first, the baseline, meets the
+  patient fresh and is the same under every policy (:func:`low_layer.probe.fresh_probe`: run once per
+  worker process for each patient and seed);
 - ``blocks`` slots per session; before each slot but the first a **supported rest** of
   ``rest_between_blocks`` s (:func:`low_layer.probe.supported_rest`: the exo holds the arm, the
   patient relaxes, fatigue recovers by the 3CC-r closed form); in each slot the policy's action:
@@ -60,7 +62,7 @@ from low_layer.outcomes.fugl_meyer import fugl_meyer_ue
 from low_layer.outcomes.probe_score import ProbeScore
 from low_layer.patient.recovery.dose import practice_from_block
 from low_layer.patient.recovery.dynamics import apply_recovery, between_sessions, initial_recovery_state, recovery_step
-from low_layer.probe import fresh_state, run_probe
+from low_layer.probe import fresh_probe, fresh_state, run_probe
 from sims.abstraction import Abstraction
 from sims.episode.actions import REST
 from sims.episode.backends import run_jobs
@@ -484,7 +486,9 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
         pat = timed("recovery", apply_recovery, base, rec)
         start_seed = course_seed(cfg, k, s, 0, _PROBE_START)
         probed = task.session_probes or s == 0
-        if probed:
+        if s == 0:  # the baseline, on the patient fresh: every policy of this patient meets the same one
+            start = timed("probes", fresh_probe, pat, start_seed, arm=arm)
+        elif probed:
             start = timed("probes", run_probe, pat, state, start_seed, arm=arm)
         if baseline is None:
             baseline = probe_summary(start)

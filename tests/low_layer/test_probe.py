@@ -168,3 +168,21 @@ def test_supported_rest_holds_the_arm_and_recovers_fatigue_like_rest() -> None:
     assert short.final_state.patient.time == pytest.approx(block.final_state.patient.time + 0.5 * SETTLE_TIME)
     with pytest.raises(ProbeError, match="duration: must be a finite number >= 0"):
         supported_rest(block.final_state, -1.0, "moderate")
+
+
+@pytest.mark.parametrize("arm", ["arm_exo", "arm4"])
+def test_a_fresh_probe_is_run_once_and_equals_the_probe_on_a_fresh_state(arm: str) -> None:
+    from low_layer.probe import fresh_probe, fresh_state
+
+    p = dataclasses.replace(PATIENTS["moderate"], strength=(0.41, 0.52))  # a patient no other test probes
+    first = fresh_probe(p, 17, arm=arm)
+    assert fresh_probe(p, 17, arm=arm) is first  # remembered
+    alone = run_probe(p, fresh_state(arm), 17, arm=arm)
+    assert first.fm_proxy == alone.fm_proxy and first.nihss_motor_arm == alone.nihss_motor_arm
+    arrays = [f.name for f in dataclasses.fields(first) if isinstance(getattr(first, f.name), np.ndarray)]
+    assert arrays and all(not getattr(first, a).flags.writeable for a in arrays)
+    for a in arrays:
+        np.testing.assert_array_equal(getattr(first, a), getattr(alone, a))
+    assert fresh_probe(p, 18, arm=arm) is not first  # another seed: another probe
+    with pytest.raises(ValueError, match="seed"):
+        fresh_probe(p, -1, arm=arm)
