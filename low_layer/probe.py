@@ -143,12 +143,24 @@ def fresh_probe(patient: str | PatientParams, seed: int = 0, *, arm: str = DEFAU
         return run_probe(params, fresh_state(arm), seed, arm=arm)
     if score is None:
         score = run_probe(params, fresh_state(arm), seed, arm=arm)
-        for f in dataclasses.fields(score):
-            value = getattr(score, f.name)
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
+        _freeze(score)
         _FRESH_PROBES.put(key, score)
     return score
+
+
+def _freeze(x: object) -> None:
+    """Make every array inside ``x`` (a dataclass, mapping or sequence of them, at any depth) read-only."""
+    if isinstance(x, np.ndarray):
+        x.setflags(write=False)
+    elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+        for f in dataclasses.fields(x):
+            _freeze(getattr(x, f.name))
+    elif isinstance(x, dict):
+        for v in x.values():
+            _freeze(v)
+    elif isinstance(x, tuple | list):
+        for v in x:
+            _freeze(v)
 
 
 def run_probe(

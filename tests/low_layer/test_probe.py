@@ -179,10 +179,24 @@ def test_a_fresh_probe_is_run_once_and_equals_the_probe_on_a_fresh_state(arm: st
     assert fresh_probe(p, 17, arm=arm) is first  # remembered
     alone = run_probe(p, fresh_state(arm), 17, arm=arm)
     assert first.fm_proxy == alone.fm_proxy and first.nihss_motor_arm == alone.nihss_motor_arm
-    arrays = [f.name for f in dataclasses.fields(first) if isinstance(getattr(first, f.name), np.ndarray)]
-    assert arrays and all(not getattr(first, a).flags.writeable for a in arrays)
-    for a in arrays:
-        np.testing.assert_array_equal(getattr(first, a), getattr(alone, a))
+    kept, fresh = _arrays(first), _arrays(alone)
+    assert kept and all(not a.flags.writeable for a in kept)  # shared: read-only, at any depth
+    assert len(kept) == len(fresh)
+    for a, b in zip(kept, fresh, strict=True):
+        np.testing.assert_array_equal(a, b)
     assert fresh_probe(p, 18, arm=arm) is not first  # another seed: another probe
     with pytest.raises(ValueError, match="seed"):
         fresh_probe(p, -1, arm=arm)
+
+
+def _arrays(x: object) -> list[np.ndarray]:
+    """Every array inside a probe's score (its fields, mappings and sequences, at any depth), in order."""
+    if isinstance(x, np.ndarray):
+        return [x]
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return [a for f in dataclasses.fields(x) for a in _arrays(getattr(x, f.name))]
+    if isinstance(x, dict):
+        return [a for v in x.values() for a in _arrays(v)]
+    if isinstance(x, tuple | list):
+        return [a for v in x for a in _arrays(v)]
+    return []
