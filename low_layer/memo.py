@@ -9,7 +9,7 @@ forgets the oldest first, so a long study whose patients change every session do
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from typing import Final, Generic, TypeVar
 
 __all__ = ["MEMO_SIZE", "BoundedMemo"]
@@ -48,6 +48,19 @@ class BoundedMemo(Generic[_V]):
     def get(self, key: Hashable) -> _V | None:
         """The value kept for ``key``, or None (``TypeError`` if ``key`` is not hashable)."""
         return self._items.get(key)
+
+    def get_or_make(self, key: Hashable, make: Callable[[], _V]) -> _V:
+        """The value kept for ``key``, else ``make()``, kept and returned (a key that cannot be hashed:
+        ``make()`` each time, nothing kept).
+        """  # noqa: D205
+        try:
+            value = self._items.get(key)
+        except TypeError:
+            return make()
+        if value is None:
+            value = make()
+            self.put(key, value)
+        return value
 
     def put(self, key: Hashable, value: _V) -> None:
         """Keep ``value`` for ``key``, forgetting the oldest entries beyond :attr:`size`."""

@@ -136,16 +136,13 @@ def fresh_probe(patient: str | PatientParams, seed: int = 0, *, arm: str = DEFAU
         Equal to ``run_probe(patient, fresh_state(arm), seed, arm=arm)``.
     """
     params = _params(patient)
-    key = (params, seed, arm)
-    try:
-        score = _FRESH_PROBES.get(key)
-    except TypeError:  # a patient that cannot be a key: run each time
-        return run_probe(params, fresh_state(arm), seed, arm=arm)
-    if score is None:
+
+    def probe() -> ProbeScore:
         score = run_probe(params, fresh_state(arm), seed, arm=arm)
         _freeze(score)
-        _FRESH_PROBES.put(key, score)
-    return score
+        return score
+
+    return _FRESH_PROBES.get_or_make((params, seed, arm), probe)
 
 
 def _freeze(x: object) -> None:

@@ -393,20 +393,17 @@ class Controller(ABC):
 
     def _design(self) -> None:
         """:meth:`_check_design`, or what it set on this plant with these parameters before (:attr:`Plant.designs`)."""
-        key = (type(self), self.params)
-        try:
-            made = self.plant.designs.get(key)
-        except TypeError:  # parameters that cannot be a key (a field holding a list): designed each time
-            self._check_design()
-            return
-        if made is None:
+
+        def design() -> dict[str, object]:
             before = set(vars(self))
             self._check_design()
             made = {k: v for k, v in vars(self).items() if k not in before}
             for v in made.values():  # shared by every controller of this design: read-only
                 if isinstance(v, np.ndarray):
                     v.setflags(write=False)
-            self.plant.designs.put(key, made)
+            return made
+
+        made = self.plant.designs.get_or_make((type(self), self.params), design)
         vars(self).update(made)
 
     @property

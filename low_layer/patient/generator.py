@@ -67,13 +67,13 @@ def patient_constants(
     patient anew: they are computed once per arm for each (``p``, ``s``, ``dt``) and shared
     (:attr:`~.joints.PatientArm.constants`).
     """
-    key: tuple[PatientParams, Strategy, float] | None = (p, s, dt)
-    try:
-        made = arm.constants.get(key)
-    except TypeError:  # parameters that cannot be a key: computed each time
-        key, made = None, None
-    if made is not None:
-        return made
+    return arm.constants.get_or_make((p, s, dt), lambda: _pack_constants(p, s, dt, arm))
+
+
+def _pack_constants(
+    p: PatientParams, s: Strategy, dt: float, arm: PatientArm
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`patient_constants` computed."""
     nj = arm.n_joints
     belief = ArmBelief.from_body(p.body_mass, p.body_height)
     u = IntentionUnit(p.kp, p.kd, belief, p.gravity_belief, p.inertia_belief, s.impedance_scale)
@@ -137,8 +137,6 @@ def patient_constants(
     c, cj = CONSTANTS.pack(constants, nj)
     c.setflags(write=False)
     cj.setflags(write=False)
-    if key is not None:
-        arm.constants.put(key, (c, cj))
     return c, cj
 
 

@@ -105,3 +105,18 @@ def test_a_bounded_memo_forgets_the_oldest_first() -> None:
         memo.get(["not", "hashable"])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="size"):
         BoundedMemo(size=0)
+
+
+def test_get_or_make_makes_once_and_never_keeps_an_unhashable_key() -> None:
+    memo: BoundedMemo[list[int]] = BoundedMemo(size=4)
+    calls: list[int] = []
+
+    def make() -> list[int]:
+        calls.append(1)
+        return [len(calls)]
+
+    first = memo.get_or_make("k", make)
+    assert memo.get_or_make("k", make) is first and len(calls) == 1
+    memo.get_or_make(["unhashable"], make)  # type: ignore[arg-type]
+    memo.get_or_make(["unhashable"], make)  # type: ignore[arg-type]
+    assert len(calls) == 3 and len(memo) == 1
