@@ -88,10 +88,11 @@ def sha256_file(path: str | os.PathLike[str], *, what: str = "file") -> str:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except IsADirectoryError:
         raise NotRegularFileError(f"{path}: is a directory, not a regular {what} file") from None
+    mode = os.fstat(fd).st_mode  # before fdopen, which refuses a directory with a bare IsADirectoryError
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise NotRegularFileError(f"{path}: is {_kind(mode)}, not a regular {what} file; remove it or move it away")
     with os.fdopen(fd, "rb") as fh:
-        mode = os.fstat(fh.fileno()).st_mode
-        if not stat.S_ISREG(mode):
-            raise NotRegularFileError(f"{path}: is {_kind(mode)}, not a regular {what} file; remove it or move it away")
         h = hashlib.sha256()
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)

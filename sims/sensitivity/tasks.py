@@ -47,7 +47,7 @@ from sims.runtime.tasks import Task
 from sims.sensitivity.space import ParameterSpace
 from sims.trial.config import TrialConfig
 from sims.trial.course import CourseTask, run_course
-from sims.trial.policies import TrialPolicy, policy_key
+from sims.trial.policies import TrialPolicy, policy_key, policy_rater
 
 __all__ = [
     "PATIENT_DRAW",
@@ -179,6 +179,7 @@ def iter_tasks(
     """Every course of the design ``x`` (shape (samples, D)), lazily (one sample's patients drawn at a time)."""
     bodies = [cohort_patient(k, seed=trial.cohort_seed, presets=trial.presets, spread=trial.spread)
               for k in range(trial.patients)]  # fmt: skip
+    raters = {name: policy_rater(name) for name in trial.policies}
     drawn: tuple[int, list[Any]] | None = None
     for key, i, k, name in layout(len(x), trial.patients, trial.policies):
         if drawn is None or drawn[0] != i:
@@ -187,5 +188,5 @@ def iter_tasks(
                          for j in range(trial.patients)])  # fmt: skip
         # a policy that does not observe the probe skips the session probes: the same answer, cheaper
         course = CourseTask(trial, name, policies[name], k, bodies[k], drawn[1][k],
-                            session_probes=bool(policies[name].observes))  # fmt: skip
+                            session_probes=bool(policies[name].observes), rater=raters[name])  # fmt: skip
         yield Task(key, course_fn, SensitivityTask(i, course))

@@ -39,8 +39,10 @@ slot, tag])`` and the policy's own generator (only ``random`` uses it) from
 patient with the same noise (paired), and a course is bit-for-bit reproducible. The probe summaries
 (with the error-free FM-UE ``fm_ue_true``) are therefore the same in every arm. The one exception is the
 FM-UE as a rater records it (``fm_ue_baseline``, each session's ``fm_ue_start`` / ``fm_ue_end``,
-``fm_ue_post``, ``fm_ue_change``), whose rater error is drawn from ``[probe seed, crc32(policy name),
-66]``: measurement error is new at every assessment and does not cancel between arms, as in a real trial.
+``fm_ue_post``, ``fm_ue_change``), whose rater error is drawn from ``[probe seed, rater, 66]``,
+the rater's stream ``crc32`` of the policy's name (of a policy file's content digest, not its path:
+:func:`~sims.trial.policies.policy_rater`): measurement error is new at every assessment and
+does not cancel between arms, as in a real trial.
 """
 
 from __future__ import annotations
@@ -121,6 +123,9 @@ class CourseTask:
         does not observe the probe (``TrialPolicy.observes`` False); its blocks, recovery, baseline
         and post-course probe are then the same to the bit (probes change nothing), at about a
         third of the probes' cost (a sensitivity study's question reads only those two).
+    rater : int, optional
+        The rater's stream of the arm (:func:`~sims.trial.policies.policy_rater`: from a policy file's
+        content, not its path). None: ``crc32`` of ``policy_name``.
     """
 
     config: TrialConfig
@@ -130,6 +135,7 @@ class CourseTask:
     patient: Any
     recovery: Any
     session_probes: bool = True
+    rater: int | None = None
 
 
 def course_seed(config: TrialConfig, index: int, session: int, slot: int, tag: int) -> int:
@@ -462,7 +468,8 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     """
     t_start, c_start = time.perf_counter(), time.process_time()
     cfg, k = task.config, int(task.index)
-    rater = zlib.crc32(task.policy_name.encode())  # the rater's error is new at every assessment, per arm too
+    # the rater's error is new at every assessment, per arm too
+    rater = zlib.crc32(task.policy_name.encode()) if task.rater is None else int(task.rater)
     policy: TrialPolicy = task.policy
     base, rparams = task.patient, task.recovery
     stepper = course_stepper(task)

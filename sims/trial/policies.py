@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final, Protocol
@@ -36,6 +37,7 @@ from sims.clinical.policy import ClinicalPolicyError, load_trial_policy
 from sims.episode.actions import is_rest
 from sims.episode.decisions import REST, Practice, Rest
 from sims.options import parse_fixed
+from sims.runtime.files import NotRegularFileError, sha256_file
 from sims.schedules import FixedSchedule, PolicySchedule, RandomSchedule
 from sims.trial.config import TrialError
 
@@ -52,6 +54,7 @@ __all__ = [
     "parse_policy",
     "policy_file",
     "policy_key",
+    "policy_rater",
 ]
 
 
@@ -348,6 +351,29 @@ def policy_file(name: str) -> Path | None:
     if name.startswith("clinical:"):
         return Path(name[len("clinical:") :])
     return Path(name)
+
+
+def policy_rater(name: str) -> int:
+    """The rater's stream of a policy: what its arm's rated FM-UE error is drawn from (with the probe seed).
+
+    ``crc32`` of the name for a built-in policy (or a name that reads no file), and of the SHA-256 of
+    the file's *content* for a policy file, so that the same file named by another path (relative,
+    absolute, through a link) is rated the same. The trial computes it once, before any course runs
+    (:class:`~sims.trial.course.CourseTask` ``rater``): a worker never reads the file again.
+
+    Raises
+    ------
+    TrialError
+        If the name reads a path that exists but is not a regular file.
+    """
+    path = policy_file(name)
+    if path is None or not path.exists():
+        return zlib.crc32(name.encode())
+    try:
+        digest = sha256_file(path, what="policy file")
+    except NotRegularFileError as exc:
+        raise TrialError(f"--policies {name!r}: {exc}") from None
+    return zlib.crc32(f"sha256:{digest}".encode())
 
 
 def policy_key(name: str) -> str:

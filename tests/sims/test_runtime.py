@@ -152,6 +152,9 @@ def test_a_fifo_as_manifest_or_input_is_refused(tmp_path):
     os.mkfifo(tmp_path / "in.json")
     with pytest.raises(NotRegularFileError, match=r"in\.json: is a FIFO"):
         _within(20, lambda: sha256_file(tmp_path / "in.json"))
+    (tmp_path / "in.d").mkdir()
+    with pytest.raises(NotRegularFileError, match=r"in\.d: is a directory"):
+        sha256_file(tmp_path / "in.d")
 
 
 def test_cli_resume_with_a_fifo_in_results_ends_in_one_line(tmp_path, capsys):
