@@ -35,8 +35,8 @@ from .errors import LowLayerError
 from .jit import compiled, inlined
 
 __all__ = [
-    "CHAIN_FIELDS", "GRAVITY_SAMPLES", "ChainError", "chain_inertia", "chain_inverse_dynamics", "chain_rows",
-    "chain_torques", "chain_torques_and_inertia", "chain_torques_many", "largest_gravity",
+    "CHAIN_FIELDS", "GRAVITY_SAMPLES", "ChainError", "chain_gravity_torques", "chain_inertia", "chain_inverse_dynamics",
+    "chain_rows", "chain_torques", "chain_torques_and_inertia", "chain_torques_many", "largest_gravity",
 ]  # fmt: skip
 
 #: Columns of a chain row: the axis (unit) and a point on it at the zero pose, the joint's ``qpos0`` (its zero angle),
@@ -64,8 +64,13 @@ _FRAME: Final = 15
 
 
 @inlined
-def _link_frames(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], frames: NDArray[np.float64]) -> None:
-    """Each link's frame at ``q`` into ``frames`` (shape (n, _FRAME)): the product of exponentials, outward."""
+def _link_frames(
+    rows: NDArray[np.float64], col: int, q: NDArray[np.float64], frames: NDArray[np.float64], inertia: bool = True
+) -> None:
+    """Each link's frame at ``q`` into ``frames`` (shape (n, _FRAME)): the product of exponentials, outward.
+
+    ``inertia`` False leaves the inertia columns unset (what gravity alone does not need).
+    """
     n = q.shape[0]
     # the pose so far (rotation r, translation t of the product of exponentials)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
@@ -106,6 +111,11 @@ def _link_frames(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], fr
         gx = r00 * mx + r01 * my + r02 * mz + t0 - ax
         gy = r10 * mx + r11 * my + r12 * mz + t1 - ay
         gz = r20 * mx + r21 * my + r22 * mz + t2 - az
+        row = frames[k]
+        row[0], row[1], row[2], row[3], row[4], row[5] = zx, zy, zz, ax, ay, az
+        row[6], row[7], row[8] = gx, gy, gz
+        if not inertia:
+            continue
         # inertia now, I = R I0 R^T: B = I0 R^T column by column, then J = R B (symmetric: its upper triangle)
         i = c + _IN
         ixx, iyy, izz = rows[k, i], rows[k, i + 1], rows[k, i + 2]
@@ -119,9 +129,6 @@ def _link_frames(rows: NDArray[np.float64], col: int, q: NDArray[np.float64], fr
         b02 = ixx * r20 + ixy * r21 + ixz * r22
         b12 = ixy * r20 + iyy * r21 + iyz * r22
         b22 = ixz * r20 + iyz * r21 + izz * r22
-        row = frames[k]
-        row[0], row[1], row[2], row[3], row[4], row[5] = zx, zy, zz, ax, ay, az
-        row[6], row[7], row[8] = gx, gy, gz
         row[9] = r00 * b00 + r01 * b10 + r02 * b20
         row[12] = r00 * b01 + r01 * b11 + r02 * b21
         row[13] = r00 * b02 + r01 * b12 + r02 * b22
@@ -188,6 +195,52 @@ def chain_torques_and_inertia(
     _link_frames(rows, col, q, frames)
     _newton_euler(rows, col, gravity, frames, dq, ddq, w, out)
     _composite_inertia(rows, col, frames, inertia)
+
+
+@compiled
+def chain_gravity_torques(
+    rows: NDArray[np.float64], col: int, gravity: NDArray[np.float64], q: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """The gravity torques ``G(q)`` of a chain into ``out``: :func:`chain_torques` at rest, at a fraction of its cost.
+
+    The same numbers as ``chain_torques(rows, col, gravity, q, 0, 0, out)`` (the Newton-Euler passes
+    with every velocity and acceleration zero, term for term; a zero may differ in sign), without the
+    links' inertias and the velocity terms: what a weight support needs every control period.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (n, >= col + len(CHAIN_FIELDS))
+    col : int
+    gravity : ndarray, shape (3,)
+    q : ndarray, shape (n,)
+    out : ndarray, shape (n,)
+        Receives the joint torques, N m.
+    """
+    frames, w = _scratch(q.shape[0])
+    _link_frames(rows, col, q, frames, False)
+    n = q.shape[0]
+    v0, v1, v2 = -gravity[0], -gravity[1], -gravity[2]  # the base's upward acceleration, the same at every link
+    for k in range(n):
+        fr = frames[k]
+        gx, gy, gz = fr[6], fr[7], fr[8]
+        m = rows[k, col + _MASS]
+        fx, fy, fz = m * v0, m * v1, m * v2
+        row = w[k]
+        row[6], row[7], row[8] = fx, fy, fz
+        # the moment of the link's weight about the joint's point (its centre's own moment is zero at rest)
+        row[9], row[10], row[11] = gy * fz - gz * fy, gz * fx - gx * fz, gx * fy - gy * fx
+    bx, by, bz, nx, ny, nz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    qx, qy, qz = 0.0, 0.0, 0.0
+    for k in range(n - 1, -1, -1):
+        fr, row = frames[k], w[k]
+        ax, ay, az = fr[3], fr[4], fr[5]
+        dx, dy, dz = qx - ax, qy - ay, qz - az
+        nx += dy * bz - dz * by + row[9]
+        ny += dz * bx - dx * bz + row[10]
+        nz += dx * by - dy * bx + row[11]
+        bx, by, bz = bx + row[6], by + row[7], bz + row[8]
+        qx, qy, qz = ax, ay, az
+        out[k] = fr[0] * nx + fr[1] * ny + fr[2] * nz
 
 
 @inlined

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..jit import inlined
-from ..serial_chain import CHAIN_FIELDS, chain_torques
+from ..serial_chain import CHAIN_FIELDS, chain_gravity_torques
 from .base import (
     OBSERVATION_ROWS,
     STATE,
@@ -206,8 +206,7 @@ def assist_torque(
     q, dq, q_ref, dq_ref = obs[_Q], obs[_DQ], obs[_QR], obs[_DQR]
     db, f, g = c[_DB], c[_FORGET], c[_LEARN]
     if c[_GENERAL] > 0.0:  # any chain: the estimated arm's gravity from its rows
-        zero = np.zeros(q.shape[0])
-        chain_torques(cj, _ARM, c[_GX : _GX + 3], q, zero, zero, grav)
+        chain_gravity_torques(cj, _ARM, c[_GX : _GX + 3], q, grav)
     else:
         chain_gravity(cj[:, _GRAV], q, grav)
     compensation(c, cj, q, dq, out)

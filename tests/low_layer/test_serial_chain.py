@@ -167,3 +167,23 @@ def test_torques_and_inertia_in_one_pass_are_the_two_calls_bit_for_bit(arm):
         chain_torques(rows, 0, gravity, q, dq, ddq, want_tau)
         chain_inertia(rows, 0, q, want_inertia)
         assert np.array_equal(tau, want_tau) and np.array_equal(inertia, want_inertia)
+
+
+@pytest.mark.parametrize("arm", ["arm_exo", "arm4", "welded"])
+def test_gravity_alone_is_the_torques_at_rest_bit_for_bit(arm):
+    """What the assist-as-needed weight support calls each period: ``chain_torques`` with zero velocity and acceleration."""
+    from low_layer.serial_chain import chain_gravity_torques, chain_torques
+
+    if arm == "welded":
+        model, joints = mujoco.MjModel.from_xml_string(_WELDED), ("j0", "j1", "j2")
+    else:
+        model, joints = build_model(arm=arm), arm_spec(arm).human_joints
+    rows = chain_rows(model, joints)
+    n = rows.shape[0]
+    q = np.vstack([_states(n, k=30, seed=9)[0], np.zeros(n), rows[:, CHAIN_FIELDS.index("zero_angle")]])
+    for gravity in (np.ascontiguousarray(model.opt.gravity), np.array([1.5, -2.0, -9.0]), np.zeros(3)):
+        for qk in q:
+            got, want, zero = np.empty(n), np.empty(n), np.zeros(n)
+            chain_gravity_torques(rows, 0, gravity, qk, got)
+            chain_torques(rows, 0, gravity, qk, zero, zero, want)
+            assert np.array_equal(got, want), (qk, got, want)  # equal values (a zero may differ in sign)
