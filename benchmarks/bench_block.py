@@ -6,8 +6,14 @@ the median wall time of ``low_layer.run_block`` per controller, its real-time fa
 to bare stepping of the same compiled model for the same simulated time, ``mj_step(m, d,
 nstep=20000)`` (the C loop, the fastest possible). Bare and block runs are interleaved and each
 ratio is taken within one repeat, so a shared, loaded machine slows both alike; the printed ratio
-is the median of the per-repeat ratios. Wall time and process CPU time are both measured: on a
-machine shared with other jobs the wall time includes waiting for a core, the CPU time does not, so
+is the median of the per-repeat ratios. Bare stepping from the exercise's start pose with no
+torque is another motion than a block's (the arm falls), so each controller is also timed against
+**its own trajectory replayed**, bare: the
+block's recorded ``ctrl`` (patient and exo torques, as held) written before each control period's
+``mj_step`` calls, in one compiled loop (no Python per step), which reproduces the block's final
+state; that ratio is the block's overhead over the physics of the same motion. Wall time and
+process CPU time are both measured: on a machine shared with other jobs the wall time includes
+waiting for a core, the CPU time does not, so
 the CPU-time ratio is the steadier figure. The overhead (patient, controller, supervisor, sensing,
 trace, the block's setup and result) relative to the physics is the ratio minus 1; the compiled loop
 alone (``run_periods``, timed inside each block) is printed after, with what the block spends outside it
@@ -82,17 +88,20 @@ def main() -> None:
 
     names = list(CONTROLLERS)
     block = partial(run_block, arm=args.arm)
-    loop_cpu = _time_the_loop()
     for name in names:  # warm the caches (compiled model, gain designs)
         block(name, "active", args.patient, duration=1.0)
+    replays = {name: Replay(physics, block(name, "active", args.patient, duration=args.duration)) for name in names}
+    loop_cpu = _time_the_loop()
     bare_t: list[tuple[float, float]] = []
     block_t: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
     loop_t: dict[str, list[float]] = {n: [] for n in names}
+    replay_t: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
     for _ in range(args.repeats):
         bare_t.append(_time(bare))
         for name in names:
             block_t[name].append(_time(partial(block, name, "active", args.patient, duration=args.duration)))
             loop_t[name].append(loop_cpu[-1])
+            replay_t[name].append(_time(replays[name]))
 
     print(
         f"arm {args.arm!r} ({physics.spec.n_joints} joints), {args.duration:g} s block, "
@@ -116,6 +125,15 @@ def main() -> None:
             f"  run_block {name:18s} {w * 1e3:6.1f}ms {args.duration / w:9.0f}x {rw:6.2f} | "
             f"{c * 1e3:6.1f}ms {args.duration / c:9.0f}x {rc:6.2f}"
         )
+    print("  against the same trajectory replayed, bare (its recorded ctrl, compiled mj_step loop; CPU):")
+    for name in names:
+        rep = replays[name]
+        rr = med(t[1] / b[1] for t, b in zip(block_t[name], replay_t[name], strict=True))
+        rl = med(t / b[1] for t, b in zip(loop_t[name], replay_t[name], strict=True))
+        print(
+            f"    {name:28s} replay {med(t[1] for t in replay_t[name]) * 1e3:6.1f}ms  block / replay {rr:5.2f}  "
+            f"loop / replay {rl:5.2f}  (replayed final state off by {rep.error:.1e})"
+        )
     print("  of which the compiled loop alone (CPU; the rest is the block's setup and its trace and metrics):")
     for name in names:
         lc = med(loop_t[name])
@@ -125,6 +143,51 @@ def main() -> None:
     per_call(args.patient, n_phys, bc, args.arm)
     if args.compile:
         compile_cost()
+
+
+class Replay:
+    """A block's trajectory stepped bare: its recorded ``ctrl`` before each control period's ``mj_step`` calls.
+
+    The schedule (shape (periods, nu)) is the patient's held total torque on the human actuators and the
+    exo's command on the exo's, as the block loop wrote them; the stepping is one compiled call, MuJoCo's
+    C ``mj_step`` through the symbol the block loop uses (:mod:`low_layer.native`). ``error`` is the largest
+    difference of the replay's final ``qpos`` from the block's (0 when the replay is the block's motion).
+    """
+
+    def __init__(self, physics: Any, result: Any) -> None:
+        from numba import njit
+
+        from low_layer.native import loop_natives
+        from low_layer.rates import physics_steps
+
+        step = loop_natives()["_mj_step"]
+
+        @njit(cache=False)
+        def replay(m_ptr: int, d_ptr: int, ctrl: Any, schedule: Any, steps: Any) -> None:
+            for k in range(schedule.shape[0]):
+                for a in range(ctrl.shape[0]):
+                    ctrl[a] = schedule[k, a]
+                for _ in range(steps[k]):
+                    step(m_ptr, d_ptr)
+
+        self.arm = ArmExo(physics.model, physics.spec)
+        ix, trace = self.arm.index, result.trace
+        periods = len(trace.time)
+        self.schedule = np.zeros((periods, physics.model.nu))
+        self.schedule[:, list(ix.human_actuators)] = trace.tau_human
+        self.schedule[:, list(ix.exo_actuators)] = trace.tau_exo
+        self.steps = physics_steps(periods, physics.model.opt.timestep)
+        self.start = DEFAULT_EXERCISES[physics.spec.name].target_array[0]
+        self._replay = replay
+        self()
+        self.error = float(np.max(np.abs(self.arm.data.qpos - result.final_state.qpos)))
+
+    def __call__(self) -> None:
+        """Step the trajectory once from the block's start pose."""
+        self.arm.reset()
+        self.arm.set_pose(self.start)
+        d = self.arm.data
+        self._replay(self.arm.model._address, d._address, d.ctrl, self.schedule, self.steps)
 
 
 def _time_the_loop() -> list[float]:
