@@ -57,7 +57,12 @@ def analysis_plan(config: TrialConfig, *, endpoint: str, endpoint_description: s
         },
         "primary_endpoint": {"name": endpoint, "description": endpoint_description},
         "secondary_endpoints": [
-            {"name": "fm_ue_change", "description": "rated Fugl-Meyer upper extremity (0-66), post - baseline"}
+            {
+                "name": "fm_ue_change",
+                "description": "rated Fugl-Meyer upper extremity (0-66), post - baseline",
+                "rater": "a new error at every assessment, from the probe's seed and the arm's rater stream: crc32 "
+                "of the policy's name, or of a policy file's content SHA-256 (not of its path)",
+            }
         ],
         "comparisons": [[a, b] for a, b in itertools.combinations(config.policies, 2)],
         "methods": {
