@@ -50,7 +50,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import zlib
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -73,7 +72,7 @@ from sims.episode.decisions import Practice, Rest
 from sims.episode.stepper import EpisodeStepper
 from sims.trial.config import TrialConfig, TrialError
 from sims.trial.endpoints import endpoint
-from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy
+from sims.trial.policies import LastBlock, Observation, ProbeView, TrialPolicy, name_rater
 from sims.trial.results import (
     BlockDetail,
     BlockRow,
@@ -469,7 +468,7 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     t_start, c_start = time.perf_counter(), time.process_time()
     cfg, k = task.config, int(task.index)
     # the rater's error is new at every assessment, per arm too
-    rater = zlib.crc32(task.policy_name.encode()) if task.rater is None else int(task.rater)
+    rater = name_rater(task.policy_name) if task.rater is None else int(task.rater)
     policy: TrialPolicy = task.policy
     base, rparams = task.patient, task.recovery
     stepper = course_stepper(task)

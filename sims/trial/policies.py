@@ -53,6 +53,7 @@ __all__ = [
     "TrialPolicy",
     "parse_policy",
     "policy_file",
+    "name_rater",
     "policy_key",
     "policy_rater",
 ]
@@ -353,6 +354,11 @@ def policy_file(name: str) -> Path | None:
     return Path(name)
 
 
+def name_rater(name: str) -> int:
+    """The rater's stream of a policy known by its name alone: ``crc32`` of the name."""
+    return zlib.crc32(name.encode())
+
+
 def policy_rater(name: str) -> int:
     """The rater's stream of a policy: what its arm's rated FM-UE error is drawn from (with the probe seed).
 
@@ -368,7 +374,7 @@ def policy_rater(name: str) -> int:
     """
     path = policy_file(name)
     if path is None or not path.exists():
-        return zlib.crc32(name.encode())
+        return name_rater(name)
     try:
         digest = sha256_file(path, what="policy file")
     except NotRegularFileError as exc:

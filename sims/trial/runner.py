@@ -20,7 +20,6 @@ files (spec, policy files) of the same content.
 
 from __future__ import annotations
 
-import zlib
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -47,7 +46,15 @@ from sims.trial.config import TrialConfig, TrialError
 from sims.trial.course import CourseTask, run_course, run_course_group
 from sims.trial.endpoints import endpoint
 from sims.trial.plan import PLAN_FILE, analysis_plan, plan_digest
-from sims.trial.policies import TrialPolicy, course_key, parse_policy, policy_file, policy_key, policy_rater
+from sims.trial.policies import (
+    TrialPolicy,
+    course_key,
+    name_rater,
+    parse_policy,
+    policy_file,
+    policy_key,
+    policy_rater,
+)
 from sims.trial.recording import write_trial_recording
 from sims.trial.report import write_report
 from sims.trial.results import CourseGroupResult, CourseResult
@@ -163,7 +170,7 @@ def iter_tasks(
     chosen = _policies(config, policies)
     drawn: dict[int, tuple[Any, Any]] = {}  # the patients of the last few tasks (courses are patient-major)
     given = policies or {}
-    raters = {name: zlib.crc32(name.encode()) if name in given else policy_rater(name) for name in chosen}
+    raters = {name: name_rater(name) if name in given else policy_rater(name) for name in chosen}
 
     def payload(name: str, k: int) -> CourseTask:
         if k not in drawn:

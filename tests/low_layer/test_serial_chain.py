@@ -171,7 +171,7 @@ def test_torques_and_inertia_in_one_pass_are_the_two_calls_bit_for_bit(arm):
 
 @pytest.mark.parametrize("arm", ["arm_exo", "arm4", "welded"])
 def test_gravity_alone_is_the_torques_at_rest_bit_for_bit(arm):
-    """What the assist-as-needed weight support calls each period: ``chain_torques`` with zero velocity and acceleration."""
+    """What the assist-as-needed weight support calls each period: ``chain_torques`` at rest."""
     from low_layer.serial_chain import chain_gravity_torques, chain_torques
 
     if arm == "welded":
