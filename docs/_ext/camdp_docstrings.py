@@ -6,13 +6,20 @@
 - An object autodoc finds no signature for (a type alias such as ``Sizes = tuple[int, ...]``) is
   left without one: numpydoc's signature handler would return one anyway, which Sphinx 9 cannot
   take for an object with no signature (an ``IndexError`` reported as a warning).
+- numpydoc loads and compiles its docstring template anew for every docstring (a fresh Jinja
+  environment each time: a fifth of the build); it is loaded once per builder here, through the
+  replacement ``numpydoc.numpydoc.setup`` takes for ``get_doc_object``.
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+from numpydoc import docscrape_sphinx
+from numpydoc import numpydoc as _numpydoc
 
 _HEADING = re.compile(r"^(\s*)#{2,3} +(.+?)\s*$")
 _ROW = re.compile(r"^\s*\|.*\|\s*$")
@@ -66,9 +73,43 @@ def _only_with_signature(handler: Callable[..., Any]) -> Callable[..., Any]:
     return process
 
 
+_TEMPLATES: dict[int, Any] = {}
+
+
+def _template(builder: Any) -> Any:
+    """The docstring template of numpydoc, loaded as numpydoc loads it, once per builder."""
+    key = id(builder)
+    if key not in _TEMPLATES:
+        dirs = [str(Path(docscrape_sphinx.__file__).parent / "templates")]
+        if builder is not None:
+            loader: Any = docscrape_sphinx.BuiltinTemplateLoader()
+            loader.init(builder, dirs=dirs)
+        else:
+            loader = docscrape_sphinx.FileSystemLoader(dirs)
+        env = docscrape_sphinx.SandboxedEnvironment(loader=loader)
+        _TEMPLATES[key] = env.get_template("numpydoc_docstring.rst")
+    return _TEMPLATES[key]
+
+
+def get_doc_object(obj: Any, what: Any = None, doc: Any = None, config: Any = None, builder: Any = None) -> Any:
+    """:func:`numpydoc.docscrape_sphinx.get_doc_object` with its template loaded once per builder."""
+    config = {} if config is None else config
+    config["template"] = _template(builder)
+    return docscrape_sphinx.get_doc_object_orig(
+        obj,
+        what=what,
+        doc=doc,
+        config=config,
+        class_doc=docscrape_sphinx.SphinxClassDoc,
+        func_doc=docscrape_sphinx.SphinxFunctionDoc,
+        obj_doc=docscrape_sphinx.SphinxObjDoc,
+    )
+
+
 def setup(app: Any) -> dict[str, Any]:
     """Sphinx extension entry point."""
     app.setup_extension("numpydoc")
+    _numpydoc.get_doc_object = get_doc_object  # what numpydoc's setup(app, get_doc_object_=...) installs
     for listener in list(app.events.listeners["autodoc-process-signature"]):
         if getattr(listener.handler, "__module__", "").startswith("numpydoc"):
             app.disconnect(listener.id)

@@ -93,6 +93,15 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _listening(*ports: int) -> bool:
+    """Whether something accepts connections on every one of ``ports`` of this host."""
+    for port in ports:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) != 0:
+                return False
+    return True
+
+
 async def _capture(ws_url: str, url: str, *, timeout: float, every: float, want: float, settle: float) -> ViewerShot:
     from tornado.websocket import websocket_connect
 
@@ -187,8 +196,10 @@ def screenshot(
     )  # fmt: skip
     chrome = None
     try:
-        time.sleep(3)
-        if server.poll() is not None:
+        deadline = time.monotonic() + 30.0
+        while server.poll() is None and not _listening(web, grpc) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        if server.poll() is not None or not _listening(web, grpc):
             raise RuntimeError(f"screenshot: rerun could not serve {recording}")
         chrome = subprocess.Popen(
             [chrome_exe, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",

@@ -117,7 +117,7 @@ def test_the_episode_recording_logs_its_metadata_as_markdown(tmp_path):
 def test_default_episode_opens_in_a_real_browser_on_the_arm(tmp_path):
     path = tmp_path / "episode.rrd"
     run_episode(EpisodeConfig(), recording=path)
-    shot = screenshot(path, timeout=180.0, want=0.06)
+    shot = screenshot(path, timeout=180.0, every=1.0, want=0.06)
     (tmp_path / "viewer.png").write_bytes(shot.png)
     assert shot.arm_fraction >= 0.06, (
         f"the 3D view is empty or the arm is small: {shot.arm_fraction:.1%} of it drawn after {shot.seconds:.0f} s "

@@ -93,43 +93,50 @@ def test_a_stop_signal_inside_an_extension_import_is_one_line(monkeypatch, capsy
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # a caller in this process keeps Ctrl-C
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp_path, sig):
-    out = tmp_path / "t"
-    cmd = _trial(out, "--workers", "2", patients=4)
+def _stop_after_a_new_course(cmd: list[str], out: Path, sig: signal.Signals) -> tuple[int, str, dict[str, str]]:
+    """Run ``cmd``, send ``sig`` once a course beyond those already in ``out`` is finished; (exit, stderr, kept)."""
+    before = _finished(out)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env(),
                             start_new_session=True, cwd=ROOT)  # fmt: skip
     try:
         deadline = time.monotonic() + 300
-        while not _finished(out) and time.monotonic() < deadline and proc.poll() is None:
+        while len(_finished(out)) <= len(before) and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.1)
-        assert _finished(out), "no course finished"
+        assert len(_finished(out)) > len(before), "no course finished"
         # SIGTERM from a supervisor goes to the command; Ctrl-C from the terminal to its whole group
         os.kill(proc.pid, sig) if sig == signal.SIGTERM else os.killpg(proc.pid, sig)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    done = _finished(out)
-    if proc.returncode == 0:  # the trial ended on its own before the signal arrived
-        pytest.skip("the trial finished before the signal")
-    assert proc.returncode == 128 + sig, err
-    name = signal.Signals(sig).name
-    err = without_compile_notice(err)  # a cold numba cache: the trial said it compiles before its first course
-    assert err.count("\n") == 1, err
-    assert err.startswith(f"camdp trial: interrupted ({name}); the finished courses are kept in {out}"), err
-    for key, digest in done.items():  # every finished course is in the store, whole
-        path = out / "results" / f"{key}.json"
-        assert path.exists()
-        from sims.runtime.files import sha256_file
+    return proc.returncode, err, _finished(out)
 
-        assert sha256_file(path) == digest
-    assert not (out / "trial.lock").exists()
-    # and the resume finishes the rest, reusing them
+
+def test_a_stop_signal_mid_trial_is_one_line_and_keeps_every_finished_course(tmp_path):
+    """SIGTERM stops the trial, Ctrl-C stops its resume; each keeps what it finished, and a last resume ends it."""
+    from sims.runtime.files import sha256_file
+
+    out = tmp_path / "t"
+    kept: dict[str, str] = {}
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        resume = ("--resume",) if kept else ()
+        status, err, done = _stop_after_a_new_course(_trial(out, *resume, "--workers", "2", patients=4), out, sig)
+        if status == 0:  # the trial ended on its own before the signal arrived
+            pytest.skip("the trial finished before the signal")
+        assert status == 128 + sig, err
+        err = without_compile_notice(err)  # a cold numba cache: the trial said it compiles before its first course
+        assert err.count("\n") == 1, err
+        assert err.startswith(f"camdp trial: interrupted ({sig.name}); the finished courses are kept in {out}"), err
+        assert kept.items() <= done.items()  # what the first run finished, the resume kept as it was
+        for key, digest in done.items():  # every finished course is in the store, whole
+            assert sha256_file(out / "results" / f"{key}.json") == digest
+        assert not (out / "trial.lock").exists()
+        kept = done
+    # and the last resume finishes the rest, reusing them
     resumed = subprocess.run(_trial(out, "--resume", "--workers", "2", patients=4), capture_output=True, text=True,
                              env=_env(), timeout=900, cwd=ROOT)  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
-    assert f"8 of 8 courses finished ({8 - len(done)} in this run)" in resumed.stdout, resumed.stdout
+    assert f"8 of 8 courses finished ({8 - len(kept)} in this run)" in resumed.stdout, resumed.stdout
 
 
 _HOLD_SCRIPT = textwrap.dedent(
