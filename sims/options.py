@@ -157,6 +157,10 @@ REST: Final = Number(0.0, MAX_REST, what="seconds")
 SESSION_PRACTICE: Final = Number(0.0, MAX_SESSION_PRACTICE, open_low=True, what="seconds")
 #: Time between sessions, h (``--hours-between``).
 HOURS_BETWEEN: Final = Number(0.0, MAX_HOURS_BETWEEN, open_low=True, what="hours")
+#: Largest factor on a recovery parameter (``--factors``).
+MAX_FACTOR: Final = 1e6
+#: A factor on a recovery parameter's draws (``camdp calibrate --factors``, a replication's ``recovery_scale``).
+FACTOR: Final = Number(0.0, MAX_FACTOR, open_low=True, what="a factor")
 #: Every seed (``--seed``, ``--trial-seed``).
 SEED: Final = Count(0, MAX_SEED)
 #: Courses per task (``--batch``, ``--trial-batch``).

@@ -25,7 +25,7 @@ from sims.cli.options import (
     block_duration,
     check_output_dir,
     count,
-    finite_float,
+    factor,
     positive_int,
     say_if_compiling,
     seed,
@@ -41,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``camdp calibrate``."""
     parser.add_argument("protocols", nargs="+", metavar="PROTOCOL", help="calibration protocol(s): file or name")
     parser.add_argument("--parameter", required=True, help="a recovery parameter marked calibrated in the card")
-    parser.add_argument("--factors", nargs="+", type=finite_float(0.0, what="a factor > 0"), required=True, metavar="F",
+    parser.add_argument("--factors", nargs="+", type=factor, required=True, metavar="F",
                         help="factors on the parameter to try (> 0)")  # fmt: skip
     parser.add_argument("--out", required=True, metavar="DIR", help="calibration directory")
     parser.add_argument("--n", type=count(2), default=None, metavar="N", help="patients per arm (default: published)")

@@ -74,6 +74,8 @@ rest: Final = rules.REST.parse
 session_practice: Final = rules.SESSION_PRACTICE.parse
 #: ``--hours-between`` (:data:`sims.options.HOURS_BETWEEN`).
 hours_between: Final = rules.HOURS_BETWEEN.parse
+#: ``--factors`` (:data:`sims.options.FACTOR`).
+factor: Final = rules.FACTOR.parse
 #: ``--uncertainty`` (:data:`sims.options.UNCERTAINTY`).
 uncertainty: Final = rules.UNCERTAINTY.parse
 

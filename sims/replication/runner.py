@@ -10,6 +10,7 @@ are written atomically, and ``--resume`` runs only what is missing. The reports
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, fields
@@ -42,7 +43,9 @@ class ReplicationConfig:
 
     Parameters
     ----------
-    protocols : tuple of Protocol
+    protocols : tuple of Protocol, str or path-like
+        The trials; a shipped name (``"lo2010"``) or a protocol file is loaded and checked
+        (:func:`sims.replication.protocol.load_protocol`).
     n : int or None
         Patients simulated per arm; None: each arm's published ``n``. The intervals of
         ``replication.json`` are always at the published ``n`` (:mod:`sims.replication.analysis`).
@@ -68,6 +71,16 @@ class ReplicationConfig:
     recovery_scale: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
+        if isinstance(self.protocols, str | os.PathLike | Protocol):
+            raise ReplicationError("protocols: expected a sequence of protocols, got one; wrap it in a tuple")
+        given: tuple[Any, ...] = tuple(self.protocols)  # names and files are taken too
+        loaded = tuple(load_protocol(Path(p)) if isinstance(p, os.PathLike) else load_protocol(p) if isinstance(p, str)
+                       else p for p in given)  # fmt: skip
+        for p in loaded:
+            if not isinstance(p, Protocol):
+                kind = type(p).__name__
+                raise ReplicationError(f"protocols: expected a Protocol, a shipped name or a file, got {kind}")
+        object.__setattr__(self, "protocols", loaded)
         if not self.protocols:
             raise ReplicationError("at least one protocol is needed")
         names = [p.name for p in self.protocols]
@@ -84,8 +97,7 @@ class ReplicationConfig:
         for name, factor in self.recovery_scale:
             if name not in known:
                 raise ReplicationError(f"recovery parameter {name!r}: unknown (one of {', '.join(sorted(known))})")
-            scale.append((name, rules.Number(0.0, 1e6, open_low=True).check(factor, f"factor of {name}",
-                                                                            ReplicationError)))  # fmt: skip
+            scale.append((name, rules.FACTOR.check(factor, f"factor of {name}", ReplicationError)))
         object.__setattr__(self, "recovery_scale", tuple(scale))
         object.__setattr__(
             self,

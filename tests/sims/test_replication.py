@@ -322,6 +322,29 @@ def test_calibration_refuses_a_validation_protocol_and_an_uncalibrated_parameter
     assert not (tmp_path / "c").exists()
 
 
+def test_the_config_loads_protocols_by_name_or_file_and_refuses_anything_else() -> None:
+    config = ReplicationConfig(protocols=("lo2010", shipped_protocols()[0]))
+    assert [p.name for p in config.protocols] == ["lo2010", shipped_protocols()[0].stem]
+    with pytest.raises(ReplicationError, match="got one; wrap it in a tuple"):
+        ReplicationConfig(protocols="lo2010")  # type: ignore[arg-type]
+    with pytest.raises(ReplicationError, match="expected a Protocol, a shipped name or a file, got int"):
+        ReplicationConfig(protocols=(3,))  # type: ignore[arg-type]
+    with pytest.raises(ProtocolError, match="nosuch: no such protocol file"):
+        ReplicationConfig(protocols=("nosuch",))
+
+
+@pytest.mark.parametrize("bad", ["0", "-1", "nan", "inf", "2e6", "x"])
+def test_the_command_and_the_config_refuse_a_factor_by_one_rule(tmp_path: Path, capsys, bad: str) -> None:
+    out = tmp_path / "c"
+    code = main(["calibrate", "lo2010", "--parameter", "session_gain", "--factors", "1", bad, "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and not out.exists(), err
+    assert err.startswith("camdp calibrate: error: --factors: expected a factor > 0 and <= 1e+06, got"), err
+    if bad != "x":
+        with pytest.raises(ReplicationError, match=r"factor of session_gain: expected a factor > 0 and <= 1e\+06"):
+            ReplicationConfig(protocols=("lo2010",), recovery_scale=(("session_gain", float(bad)),))
+
+
 def test_calibration_runs_the_grid_and_names_the_card_value(tmp_path: Path) -> None:
     cal = load_protocol(write(tmp_path, TINY.replace('role = "validation"', 'role = "calibration"'), "cal.toml"))
     out = tmp_path / "c"
