@@ -119,8 +119,10 @@ def test_both_policies_meet_the_same_screened_patient_on_the_arms_calendar(proto
 def test_the_study_asks_the_question_on_the_protocol_and_resumes_identically(
     protocol_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    own = tmp_path / protocol_file.name  # a copy of the protocol, changed at the end
+    own.write_text(protocol_file.read_text())
     out = tmp_path / "study"
-    assert main([*_args(protocol_file), "--out", str(out)]) == 0
+    assert main([*_args(own), "--out", str(out)]) == 0
     report = json.loads((out / "sensitivity.json").read_text())
     q = report["question"]
     assert q["protocol"] == "tinyprot" and q["arm"] == "robot" and q["assessment_week"] == 1.0
@@ -133,17 +135,16 @@ def test_the_study_asks_the_question_on_the_protocol_and_resumes_identically(
     first = store.load(next(iter(manifest["tasks"])))
     assert first["week"] == 1.0 and first["screened"] >= 1
     before = (out / "sensitivity.json").read_bytes()
-    assert main([*_args(protocol_file), "--out", str(out), "--resume"]) == 0
+    assert main([*_args(own), "--out", str(out), "--resume"]) == 0
     assert (out / "sensitivity.json").read_bytes() == before
     # the protocol's content is part of the study: changed since the start, a resume is refused naming it
-    own = tmp_path / "tinyprot.toml"
-    own.write_text(PROTOCOL)
-    assert main([*_args(own), "--out", str(tmp_path / "own")]) == 0
+    assert "repetitions_per_session = 100" in PROTOCOL
     own.write_text(PROTOCOL.replace("repetitions_per_session = 100", "repetitions_per_session = 90"))
     capsys.readouterr()
-    assert main([*_args(own), "--out", str(tmp_path / "own"), "--resume"]) == 2
+    assert main([*_args(own), "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err
     assert "--protocol" in err and "changed" in err
+    assert (out / "sensitivity.json").read_bytes() == before  # the refused resume changed nothing
 
 
 @pytest.mark.parametrize(
