@@ -60,6 +60,8 @@ FINDINGS: Final = ("no_difference", "a_better", "b_better")
 ROLES: Final = ("calibration", "validation")
 #: Therapies that are not ``camdp trial`` policies (:mod:`sims.replication.therapy`).
 THERAPIES: Final = ("conventional", "usual_care", "none")
+#: Latest week of a protocol (ten years): its assessments, and the end of every arm's therapy.
+MAX_WEEKS: Final = 520.0
 #: Folder of the shipped protocols.
 PROTOCOLS: Final = Path(__file__).resolve().parent.parent / "data" / "protocols"
 
@@ -342,7 +344,7 @@ def _arm(path: Path, i: int, data: Any, default_n: int) -> Arm:
     therapy = t.text("therapy")
     n = t.count("n", 1) if t.has("n") else default_n
     days = t.pair("days_since_stroke", 0.0) if t.has("days_since_stroke") else None
-    start = t.number("start_week", 0.0) if t.has("start_week") else 0.0
+    start = t.number("start_week", 0.0, MAX_WEEKS) if t.has("start_week") else 0.0
     if therapy == "none":
         for key in ("sessions", "sessions_per_week", "minutes_per_session", "repetitions_per_session"):
             if t.has(key):
@@ -354,6 +356,10 @@ def _arm(path: Path, i: int, data: Any, default_n: int) -> Arm:
     reps = t.number("repetitions_per_session", 0.0, 1e5, lo_open=True) if t.has("repetitions_per_session") else None
     if (minutes is None) == (reps is None):
         t.fail("give exactly one of minutes_per_session and repetitions_per_session")
+    end = start + sessions / per_week
+    if end > MAX_WEEKS:
+        t.fail(f"{sessions} at {per_week:g} a week from week {start:g} end in week {end:.0f}, after week "
+               f"{MAX_WEEKS:g}", "sessions")  # fmt: skip
     return Arm(name, n, therapy, sessions, per_week, minutes, reps, start, days, t.text("note", ""))
 
 
@@ -457,6 +463,9 @@ def load_protocol(path: str | Path) -> Protocol:
         arms[arm.name] = arm
     if len(arms) < 2:
         root.fail("a trial needs at least two arms", "arm")
+    randomized = sum(a.n for a in arms.values())
+    if randomized > n:
+        pop.fail(f"{n}, fewer than the {randomized} patients its arms' n add up to", "n")
     outcomes = []
     for i, entry in enumerate(data["outcome"]):
         t = _Table(p, f"outcome[{i}]", entry, _OUTCOME_KEYS)
@@ -466,7 +475,7 @@ def load_protocol(path: str | Path) -> Protocol:
         weeks = t.data.get("weeks")
         if not isinstance(weeks, list) or not weeks:
             t.fail(f"expected a list of weeks, got {weeks!r}", "weeks")
-        outcomes.append(Outcome(measure, tuple(t._number(w, "weeks", 0.0, 520.0, lo_open=True) for w in weeks)))
+        outcomes.append(Outcome(measure, tuple(t._number(w, "weeks", 0.0, MAX_WEEKS, lo_open=True) for w in weeks)))
     measures = {o.measure for o in outcomes}
     published = tuple(_published(p, i, entry, arms, measures) for i, entry in enumerate(data["published"]))
     assessed = {w for o in outcomes for w in o.weeks}

@@ -19,7 +19,7 @@ from sims.replication.analysis import Z95, compare_row
 from sims.replication.calibration import calibrate
 from sims.replication.course import ReplicationError, replication_steps
 from sims.replication.population import candidate, preset_between
-from sims.replication.protocol import ProtocolError, Published, load_protocol, shipped_protocols
+from sims.replication.protocol import PROTOCOLS, ProtocolError, Published, load_protocol, shipped_protocols
 from sims.replication.results import Assessment, PatientCourse
 from sims.replication.runner import ReplicationConfig, iter_tasks, run_replication
 from sims.replication.therapy import PRACTICE_SHARE, policy_name, session_practice
@@ -189,7 +189,8 @@ def fake(arm: str, base: list[float], follow: list[float], week: float = 1.0) ->
 
 
 def test_a_contrast_is_the_ancova_difference_with_its_se_scaled_to_the_published_n(tmp_path: Path) -> None:
-    p = load_protocol(write(tmp_path, TINY.replace('n = 2\ntherapy = "fixed', 'n = 8\ntherapy = "fixed')))
+    bigger = TINY.replace('n = 2\ntherapy = "fixed', 'n = 8\ntherapy = "fixed').replace("n = 4\n", "n = 10\n")
+    p = load_protocol(write(tmp_path, bigger))
     rng = np.random.default_rng(0)
     base_a, base_b = rng.uniform(10, 40, 32), rng.uniform(10, 40, 32)
     courses = {"robot": fake("robot", list(base_a), list(base_a + 3 + rng.normal(0, 1, 32))),
@@ -299,6 +300,27 @@ def test_the_command_names_a_bad_protocol_in_one_line(tmp_path: Path, capsys: py
     code = main(["replicate", str(bad), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and "trial.role" in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("sessions = 24\n", "sessions = 100000000\n", r"arm 'robot'.sessions: 100000000 at 3 a week from week 0 "
+         r"end in week 33333333, after week 520"),
+        ('sessions_per_week = 3\nminutes', 'start_week = 1e300\nsessions_per_week = 3\nminutes',
+         r"arm 'robot'.start_week: must be >= 0 and <= 520, got 1e\+300"),
+        ("n = 10\n", "n = 11\n", r"population.n: 19, fewer than the 20 patients its arms' n add up to"),
+    ],
+)  # fmt: skip
+def test_a_protocol_that_would_run_for_ever_or_oversubscribe_its_population_is_refused(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    text = (PROTOCOLS / "kahn2006.toml").read_text()
+    assert text.count(old) >= 1
+    path = tmp_path / "p.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ProtocolError, match=message):
+        load_protocol(path)
 
 
 def test_shipped_protocols_copied_elsewhere_still_load(tmp_path: Path) -> None:
