@@ -138,6 +138,8 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
     if not isinstance(spec, ArmSpec):
         raise ModelParameterError(f"spec: expected an ArmSpec, got {type(spec).__name__}")
     name = spec.name
+    if not isinstance(name, str) or not name.strip():
+        raise ModelParameterError(f"spec.name: expected a non-empty name, got {name!r}")
     if name in BUILT_IN_ARMS:
         raise ModelParameterError(f"arm {name!r}: a built-in arm's name")
     if name in ARMS and not replace:
@@ -151,6 +153,14 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
             raise ModelParameterError(
                 f"arm {name!r}: {field_name} has {len(getattr(spec, field_name))} entries, {n} joints"
             )
+    for group in (("human_joints", "exo_joints"), ("human_actuators", "exo_actuators"), ("cuff_tendons",)):
+        names = [x for field_name in group for x in getattr(spec, field_name)]
+        twice = sorted({x for x in names if names.count(x) > 1})
+        if twice:
+            raise ModelParameterError(f"arm {name!r}: {' / '.join(group)} name {twice[0]!r} more than once")
+    pose = np.asarray(spec.design_pose, dtype=np.float64)
+    if not np.all(np.isfinite(pose)):
+        raise ModelParameterError(f"arm {name!r}: design_pose {list(spec.design_pose)} is not finite")
     try:
         joint_kinds(spec.joint_kinds)
         model = mujoco.MjModel.from_xml_path(str(spec.scene_xml))
@@ -160,12 +170,13 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
         chain_rows(model, spec.human_joints)
         chain_rows(model, spec.exo_joints)
         lo, hi = arm.exo_range.T
-        pose = np.asarray(spec.design_pose, dtype=np.float64)
         if not np.all((pose >= lo) & (pose <= hi)):
-            raise ValueError(f"design_pose {tuple(pose)} is outside the exo's ranges")
+            ranges = ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in zip(lo, hi, strict=True))
+            raise ValueError(f"design_pose {[float(x) for x in pose]} is outside the exo's ranges {ranges} rad")
         Plant.from_arm(arm, height=DEFAULT_HEIGHT, mass=DEFAULT_MASS, dt=CONTROL_DT)
     except (ValueError, KeyError) as exc:
-        raise ModelParameterError(f"arm {name!r}: {str(exc).strip(chr(34))}") from None
+        message = " ".join(str(exc).strip(chr(34)).split()).removeprefix(f"arm {name!r}: ")  # MuJoCo's: one line
+        raise ModelParameterError(f"arm {name!r}: {message}") from None
     _ARMS[name] = spec
     block_physics.cache_clear()
     return spec

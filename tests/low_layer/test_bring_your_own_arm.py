@@ -74,12 +74,26 @@ def test_the_registered_arm_takes_the_patient_s_elbow_parameters(elbow):
         ({"design_pose": (3.0,)}, "outside the exo's ranges"),
         ({"closed_form": True}, "closed_form is the planar arm's"),
         ({"scene_xml": XML.parent / "missing.xml"}, "arm 'elbow_bad'"),
+        ({"name": ""}, "spec.name: expected a non-empty name, got ''"),
+        ({"exo_joints": ("elbow",)}, "arm 'elbow_bad': human_joints / exo_joints name 'elbow' more than once"),
+        ({"cuff_tendons": ("cuff_axial", "cuff_axial")}, "cuff_tendons name 'cuff_axial' more than once"),
+        ({"design_pose": (float("nan"),)}, r"design_pose \[nan\] is not finite"),
     ],
 )
 def test_a_bad_joint_map_is_refused_naming_what_is_wrong(changes, message):
-    with pytest.raises(ModelParameterError, match=message):
+    with pytest.raises(ModelParameterError, match=message) as err:
         register_arm(_spec(**({"name": "elbow_bad"} | changes)))
+    text = str(err.value)
+    assert "\n" not in text and text.count("arm 'elbow_bad'") <= 1, text  # one line, the arm named once
     assert "elbow_bad" not in ARMS
+
+
+def test_a_model_that_does_not_parse_is_one_line_naming_the_arm(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body")
+    with pytest.raises(ModelParameterError, match="arm 'elbow_bad': XML parse error") as err:
+        register_arm(_spec(name="elbow_bad", model_xml=bad, scene_xml=bad))
+    assert "\n" not in str(err.value)
 
 
 def test_built_in_arms_stay(elbow):
