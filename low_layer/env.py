@@ -124,6 +124,8 @@ class ArmExoEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
             spec = arm_spec(arm)
         except ModelParameterError as exc:
             raise BlockError(str(exc)) from None
+        if exercise is None and spec.name not in DEFAULT_EXERCISES:
+            raise BlockError(f"exercise: arm {spec.name!r} has no default exercise; give a JointExercise")
         self.exercise = DEFAULT_EXERCISES[spec.name] if exercise is None else exercise
         n_ex = 2 if isinstance(self.exercise, Exercise) else getattr(self.exercise, "n_joints", -1)
         if n_ex != spec.n_joints:

@@ -113,8 +113,10 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
     which of the patient's shoulder or elbow parameters it takes) and the pose the controller designs
     are checked at. The model needs a keyframe ``home``, and is compiled as written
     (``scaled_to_body`` is ignored: its human segments are the body it describes). After this,
-    ``run_block(..., arm=spec.name, exercise=JointExercise(...))``, ``run_blocks``, the Gymnasium env
-    and the episodes take the name; the unassisted probes are the built-in arms' only.
+    ``run_block(..., arm=spec.name, exercise=JointExercise(...))``, ``run_blocks`` and the Gymnasium
+    env (given an exercise) take the name. Episodes and studies need a default exercise, an unassisted
+    probe and a clinical rating, which only the built-in arms have: their configs refuse a
+    registered arm saying so.
 
     Parameters
     ----------

@@ -171,6 +171,27 @@ MAX_UNCERTAINTY: Final = 1000
 UNCERTAINTY: Final = Count(2, MAX_UNCERTAINTY)
 
 
+def check_study_arm(
+    arm: Any, name: str, error: type[Exception], *, built_in: Collection[str], registered: Collection[str]
+) -> str:
+    """``arm`` if an episode or a study (exploration, trial) can run on it (a built-in arm), else ``error``.
+
+    Episodes and studies use an arm's default exercise, its unassisted probe and the clinical rating
+    of its blocks, which only the built-in arms have; an arm registered by the user
+    (:func:`low_layer.physics.register_arm`) runs blocks with an exercise of its own (``run_block``,
+    ``run_blocks``) and the Gymnasium env, and is refused here saying so.
+    """
+    if isinstance(arm, str) and arm in built_in:
+        return arm
+    if isinstance(arm, str) and arm in registered:
+        raise error(
+            f"{name}: arm {arm!r} is registered, not built in: episodes and studies need an arm's default exercise, "
+            f"unassisted probe and clinical rating, which the built-in arms {list(built_in)} have; a registered "
+            "arm runs blocks (run_block, run_blocks) and the Gymnasium env with an exercise of its own"
+        )
+    raise error(f"{name}: unknown arm {arm!r}; known: {list(built_in)}")
+
+
 #: The one syntax of a fixed (controller, strategy) pair in every command.
 FIXED_SYNTAX: Final = "fixed:CONTROLLER,STRATEGY"
 

@@ -13,10 +13,10 @@ from typing import Any, Literal
 
 import pandas as pd
 
-from low_layer.model import ARMS
+from low_layer.model import ARMS, BUILT_IN_ARMS
 from sims.designs import design_named
 from sims.errors import SimsError
-from sims.options import BLOCK_DURATION_ANY, REST, Count
+from sims.options import BLOCK_DURATION_ANY, REST, Count, check_study_arm
 from sims.schedules import RandomSchedule
 
 __all__ = ["BlockSummary", "EpisodeConfig", "EpisodeError", "EpisodeEvent", "EpisodeResult"]
@@ -89,8 +89,7 @@ class EpisodeConfig:
             raise EpisodeError(
                 f"EpisodeConfig.abstraction: expected a name or an abstraction, got {type(self.abstraction).__name__}"
             )
-        if self.arm not in ARMS:
-            raise EpisodeError(f"EpisodeConfig.arm: unknown arm {self.arm!r}; known: {list(ARMS)}")
+        check_study_arm(self.arm, "EpisodeConfig.arm", EpisodeError, built_in=BUILT_IN_ARMS, registered=ARMS)
         for name in ("choose", "check", "describe"):
             if not callable(getattr(self.schedule, name, None)):
                 raise EpisodeError(f"EpisodeConfig.schedule: {type(self.schedule).__name__} has no {name}() method")

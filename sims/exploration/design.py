@@ -20,7 +20,8 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from low_layer.model import ARMS
+from low_layer.model import ARMS, BUILT_IN_ARMS
+from sims import options as rules
 
 __all__ = [
     "EXPLORATION_SEED",
@@ -122,8 +123,8 @@ class ExplorationDesign:
             raise ExplorationError(
                 f"ExplorationDesign.rest_between_blocks: must be >= 0 s, got {self.rest_between_blocks!r}"
             )
-        if self.arm not in ARMS:
-            raise ExplorationError(f"ExplorationDesign.arm: unknown arm {self.arm!r}; known: {list(ARMS)}")
+        rules.check_study_arm(self.arm, "ExplorationDesign.arm", ExplorationError, built_in=BUILT_IN_ARMS,
+                              registered=ARMS)  # fmt: skip
         if not 0.0 <= self.repeat < 1.0:
             raise ExplorationError(f"ExplorationDesign.repeat: must be in [0, 1), got {self.repeat!r}")
         if not self.spread >= 0:

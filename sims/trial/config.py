@@ -21,7 +21,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Final
 
-from low_layer.model import ARMS
+from low_layer.model import ARMS, BUILT_IN_ARMS
 from sims import options as rules
 from sims.designs import DEFAULT_DESIGN, DESIGNS
 from sims.errors import SimsError
@@ -158,8 +158,7 @@ class TrialConfig:
             lo = rules.Number(0.0, 36500.0, what="days").check(days[0], "--days-since-stroke", TrialError)
             hi = rules.Number(lo, 36500.0, what="days").check(days[1], "--days-since-stroke", TrialError)
             object.__setattr__(self, "days_since_stroke", (lo, hi))
-        if self.arm not in ARMS:
-            raise TrialError(f"TrialConfig.arm: unknown arm {self.arm!r}; known: {list(ARMS)}")
+        rules.check_study_arm(self.arm, "TrialConfig.arm", TrialError, built_in=BUILT_IN_ARMS, registered=ARMS)
         try:  # a name in the registry, given by the probe this arm runs
             endpoint(self.endpoint).check_probe("planar" if ARMS[self.arm].closed_form else "3d")
         except EndpointError as exc:

@@ -101,3 +101,24 @@ def test_built_in_arms_stay(elbow):
         register_arm(_spec())
     with pytest.raises(ModelParameterError, match="cannot be unregistered"):
         unregister_arm("arm_exo")
+
+
+def test_the_env_needs_an_exercise_and_the_studies_refuse_a_registered_arm_saying_why(elbow):
+    import gymnasium as gym
+
+    from sims.episode.config import EpisodeConfig, EpisodeError
+    from sims.exploration.design import ExplorationDesign, ExplorationError
+    from sims.trial.config import TrialConfig, TrialError
+
+    with pytest.raises(BlockError, match="arm 'elbow_exo' has no default exercise; give a JointExercise"):
+        gym.make("camdp/ArmExo-v0", arm=elbow.name)
+    env = gym.make("camdp/ArmExo-v0", arm=elbow.name, exercise=EXERCISE)
+    obs, _ = env.reset(seed=0)
+    assert np.isfinite(env.step(env.action_space.sample())[0]).all()
+    env.close()
+    studies = ((EpisodeConfig, EpisodeError), (TrialConfig, TrialError), (ExplorationDesign, ExplorationError))
+    for make, error in studies:
+        with pytest.raises(error, match="arm 'elbow_exo' is registered, not built in: episodes and studies need"):
+            make(arm=elbow.name)
+        with pytest.raises(error, match=r"unknown arm 'nosuch'; known: \['arm_exo', 'arm4'\]"):
+            make(arm="nosuch")
