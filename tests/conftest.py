@@ -14,6 +14,8 @@ def pytest_configure(config: pytest.Config) -> None:
     """
     if hasattr(config, "workerinput"):  # a pytest-xdist worker: the main process did it
         return
+    if config.getoption("help", False) or config.getoption("collectonly", False):  # nothing will run
+        return
     import low_layer
 
     if low_layer.compile_pending():
