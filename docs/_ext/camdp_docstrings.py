@@ -73,13 +73,14 @@ def _only_with_signature(handler: Callable[..., Any]) -> Callable[..., Any]:
     return process
 
 
-_TEMPLATES: dict[int, Any] = {}
+_TEMPLATE_ATTRIBUTE = "_camdp_numpydoc_template"
+_WITHOUT_BUILDER: dict[str, Any] = {}
 
 
 def _template(builder: Any) -> Any:
-    """The docstring template of numpydoc, loaded as numpydoc loads it, once per builder."""
-    key = id(builder)
-    if key not in _TEMPLATES:
+    """The docstring template of numpydoc, loaded as numpydoc loads it, once per builder (kept on it)."""
+    holder = _WITHOUT_BUILDER if builder is None else builder.__dict__
+    if _TEMPLATE_ATTRIBUTE not in holder:
         dirs = [str(Path(docscrape_sphinx.__file__).parent / "templates")]
         if builder is not None:
             loader: Any = docscrape_sphinx.BuiltinTemplateLoader()
@@ -87,8 +88,8 @@ def _template(builder: Any) -> Any:
         else:
             loader = docscrape_sphinx.FileSystemLoader(dirs)
         env = docscrape_sphinx.SandboxedEnvironment(loader=loader)
-        _TEMPLATES[key] = env.get_template("numpydoc_docstring.rst")
-    return _TEMPLATES[key]
+        holder[_TEMPLATE_ATTRIBUTE] = env.get_template("numpydoc_docstring.rst")
+    return holder[_TEMPLATE_ATTRIBUTE]
 
 
 def get_doc_object(obj: Any, what: Any = None, doc: Any = None, config: Any = None, builder: Any = None) -> Any:

@@ -74,8 +74,7 @@ class ReplicationConfig:
         if isinstance(self.protocols, str | os.PathLike | Protocol):
             raise ReplicationError("protocols: expected a sequence of protocols, got one; wrap it in a tuple")
         given: tuple[Any, ...] = tuple(self.protocols)  # names and files are taken too
-        loaded = tuple(load_protocol(Path(p)) if isinstance(p, os.PathLike) else load_protocol(p) if isinstance(p, str)
-                       else p for p in given)  # fmt: skip
+        loaded = tuple(load_protocol(os.fspath(p)) if isinstance(p, str | os.PathLike) else p for p in given)
         for p in loaded:
             if not isinstance(p, Protocol):
                 kind = type(p).__name__
