@@ -57,7 +57,7 @@ def block_metrics(
     """
     q, dq, q_ref = trace.q, trace.dq, trace.q_ref
     tau_v, tau_r, tau_e, tau_i = trace.tau_voluntary, trace.tau_reflex, trace.tau_exo, trace.tau_interaction
-    rom = np.ptp(q, axis=0) if q.shape[0] else np.zeros(2)
+    rom = np.ptp(q, axis=0) if q.shape[0] else np.zeros(q.shape[1])
     w_pat = np.maximum(tau_v * dq, 0.0).sum(axis=0)
     w_exo = np.maximum(tau_i * dq, 0.0).sum(axis=0)
     share = np.where(w_pat + w_exo > 0, w_pat / np.maximum(w_pat + w_exo, 1e-300), 0.0)

@@ -11,7 +11,7 @@ from low_layer import CONTROLLERS, PATIENTS, STRATEGIES, BlockMetrics, BlockResu
 from low_layer.controllers import ControllerState
 from low_layer.controllers.assist_as_needed import AssistAsNeededParams
 from low_layer.exercise import Exercise
-from low_layer.patient import Patient, PatientParams
+from low_layer.patient import Patient, PatientParams, PatientState
 from low_layer.physics import block_physics
 from low_layer.rates import CONTROL_DT
 
@@ -96,6 +96,19 @@ def test_divergence_is_detected_stopped_and_reported() -> None:
     _finite_metrics(r)
     assert r.metrics.valid_duration < 2.0
     assert np.isfinite(r.final_state.qpos).all()
+
+
+@pytest.mark.parametrize("arm", ["arm_exo", "arm4"])
+def test_a_block_diverged_at_its_first_period_is_reported(arm: str) -> None:
+    # no valid sample at all: the metrics of an empty trace, on any number of joints
+    physics = block_physics(1.75, 75.0, arm=arm)
+    n = physics.spec.n_joints
+    wild = LowLevelState(PatientState.fresh(n), tau_exo=np.zeros(n), qvel=np.full(physics.model.nv, 1e4))
+    r = run_block(duration=1.0, state=wild, arm=arm)
+    assert r.status == "diverged" and "joint speed" in r.events[-1].message
+    assert r.trace.q.shape == (0, n) and r.metrics.valid_duration == 0.0
+    _finite_metrics(r)
+    assert not np.asarray(r.final_state.qvel).any()
 
 
 def test_safety_stop_when_the_exo_reaches_its_range() -> None:
