@@ -105,8 +105,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--abstraction",
         choices=ABSTRACTIONS,
         default=CampaignConfig.abstraction,
-        help="how blocks are rated while learning: clinical (the clinical abstraction, patient actions active/rest; "
-        "default spec sims/data/clinical_camdp.json) or nihss (the NIHSS-like ratings; spec rehab_camdp.json)",
+        help=f"how blocks are rated while learning (default: {CampaignConfig.abstraction}): clinical (the clinical "
+        "abstraction, patient actions active/rest; its spec sims/data/clinical_camdp.json) or nihss (the NIHSS-like "
+        "ratings; spec rehab_camdp.json)",
     )
     parser.add_argument(
         "--evaluate",

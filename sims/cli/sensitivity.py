@@ -61,10 +61,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="every patient of one severity preset (default: the three in turn)")  # fmt: skip
     parser.add_argument("--patients", type=count(2), default=SensitivityConfig.patients, help="cohort size (>= 2)")
     parser.add_argument("--sessions", type=positive_int, default=None,
-                        help="therapy sessions per course (not with --protocol)")  # fmt: skip
+                        help="therapy sessions per course (required without --protocol; not with it)")  # fmt: skip
     parser.add_argument("--blocks", type=positive_int, default=None,
-                        help="blocks per session (with --protocol: the simulated blocks each session is split "
-                             f"into, default {ReplicationConfig.blocks})")  # fmt: skip
+                        help="blocks per session (required without --protocol; with it: the simulated blocks each "
+                             f"session is split into, default {ReplicationConfig.blocks})")  # fmt: skip
     shipped = ", ".join(p.stem for p in shipped_protocols())
     parser.add_argument("--protocol", default=None, metavar="FILE",
                         help="ask the question on a replication protocol's population and calendar (a TOML "
