@@ -169,6 +169,7 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
         if "home" not in {model.key(k).name for k in range(model.nkey)}:
             raise ValueError("the model has no keyframe 'home' (where a block starts by default)")
         arm = ArmExo(model, spec)
+        _check_joint_map(model, spec)
         chain_rows(model, spec.human_joints)
         chain_rows(model, spec.exo_joints)
         lo, hi = arm.exo_range.T
@@ -182,6 +183,51 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
     _ARMS[name] = spec
     block_physics.cache_clear()
     return spec
+
+
+def _check_joint_map(model: mujoco.MjModel, spec: ArmSpec) -> None:
+    """Raise ``ValueError`` naming the element if the map's motors, joints, cuffs or bodies cannot run a block.
+
+    Each motor must apply its control as the torque on its own joint (a ``motor`` on that hinge, gear 1,
+    no dynamics or bias: the patient's and the controllers' torques are logged and limited as
+    ``ctrl``) within a ``ctrlrange`` around 0; every joint needs a range (the safety supervisor and
+    the design pose are checked against the exo's); the cuffs must be stiff; a block logs at least one body.
+    """
+    if not spec.body_names:
+        raise ValueError("body_names: expected at least one body to log")
+    if not spec.cuff_tendons:
+        raise ValueError("cuff_tendons: expected at least one cuff tendon (they couple the human and the exo)")
+    for t in spec.cuff_tendons:
+        k = float(np.ravel(model.tendon_stiffness[model.tendon(t).id])[0])
+        if not k > 0.0:
+            raise ValueError(f"cuff tendon {t!r}: expected a stiffness > 0, got {k:g}")
+    for joints, motors in ((spec.human_joints, spec.human_actuators), (spec.exo_joints, spec.exo_actuators)):
+        for joint, motor in zip(joints, motors, strict=True):
+            j, a = model.joint(joint).id, model.actuator(motor).id
+            if not model.jnt_limited[j]:
+                raise ValueError(f"joint {joint!r}: has no range (set range= on the hinge)")
+            joint_driven = int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+            driven = int(model.actuator_trnid[a, 0]) if joint_driven else -1
+            if driven != j:
+                target = repr(model.joint(driven).name) if driven >= 0 else "no joint"
+                raise ValueError(f"actuator {motor!r}: drives {target}, the map pairs it with joint {joint!r}")
+            gear, gain = model.actuator_gear[a], model.actuator_gainprm[a]
+            direct = (
+                gear[0] == 1.0
+                and not np.any(gear[1:])
+                and int(model.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+                and gain[0] == 1.0
+                and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)
+                and int(model.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
+            )
+            if not direct:
+                raise ValueError(
+                    f"actuator {motor!r}: expected a motor with gear 1 (its ctrl is the joint torque), got gear "
+                    f"{gear[0]:g}, gain {gain[0]:g}"
+                )
+            lo, hi = (float(x) for x in model.actuator_ctrlrange[a])
+            if not (model.actuator_ctrllimited[a] and lo < 0.0 < hi):
+                raise ValueError(f"actuator {motor!r}: expected a ctrlrange around 0 (its torque limits, N m)")
 
 
 def unregister_arm(name: str) -> None:

@@ -88,6 +88,58 @@ def test_a_bad_joint_map_is_refused_naming_what_is_wrong(changes, message):
     assert "elbow_bad" not in ARMS
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            'joint="exo_elbow" ctrlrange',
+            'joint="exo_elbow" gear="50" ctrlrange',
+            "actuator 'exo_elbow': expected a motor with gear 1",
+        ),
+        (
+            'joint="elbow" ctrlrange',
+            'joint="elbow" gear="-1" ctrlrange',
+            "actuator 'human_elbow': expected a motor with gear 1",
+        ),
+        (
+            '<motor name="exo_elbow" joint="exo_elbow" ctrlrange="-30 30"/>',
+            '<motor name="exo_elbow" joint="exo_elbow"/>',
+            "actuator 'exo_elbow': expected a ctrlrange around 0",
+        ),
+        (
+            'name="human_elbow" joint="elbow"',
+            'name="human_elbow" joint="exo_elbow"',
+            "actuator 'human_elbow': drives 'exo_elbow', the map pairs it with joint 'elbow'",
+        ),
+        ('range="0 2.0944" damping="0.2"', 'damping="0.2"', "joint 'exo_elbow': has no range"),
+        (
+            'name="cuff_axial" stiffness="2100"',
+            'name="cuff_axial" stiffness="0"',
+            "cuff tendon 'cuff_axial': expected a stiffness > 0",
+        ),
+    ],
+)
+def test_a_model_whose_motors_joints_or_cuffs_cannot_run_a_block_is_refused(tmp_path, old, new, message):
+    # each would have run (or crashed) with wrong torques, no exo torque or an uncoupled exo
+    text = XML.read_text()
+    assert text.count(old) == 1
+    bad = tmp_path / "elbow_exo.xml"
+    bad.write_text(text.replace(old, new))
+    with pytest.raises(ModelParameterError, match=message) as err:
+        register_arm(_spec(name="elbow_bad", model_xml=bad, scene_xml=bad))
+    assert "\n" not in str(err.value) and "elbow_bad" not in ARMS
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [({"body_names": ()}, "body_names: expected at least one body"), ({"cuff_tendons": ()}, "cuff_tendons: expected")],
+)
+def test_a_map_without_bodies_or_cuffs_is_refused(changes, message):
+    with pytest.raises(ModelParameterError, match=message):
+        register_arm(_spec(**({"name": "elbow_bad"} | changes)))
+    assert "elbow_bad" not in ARMS
+
+
 def test_a_model_that_does_not_parse_is_one_line_naming_the_arm(tmp_path):
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body")
