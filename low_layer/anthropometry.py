@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Final
 
-from low_layer.errors import LowLayerError
+from low_layer.errors import LowLayerError, is_number
 
 __all__ = [
     "DEFAULT_HEIGHT",
@@ -92,10 +92,10 @@ class Anthropometry:
 
 
 def _check_positive(name: str, value: float, lo: float, hi: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or not lo <= value <= hi:
-        raise ModelParameterError(f"{name}: must be a finite number in [{lo}, {hi}], got {value}")
-    return value
+    if not is_number(value) or not math.isfinite(value) or not lo <= value <= hi:
+        shown = float(value) if is_number(value) else repr(value)
+        raise ModelParameterError(f"{name}: must be a finite number in [{lo}, {hi}], got {shown}")
+    return float(value)
 
 
 def anthropometry(height: float = DEFAULT_HEIGHT, mass: float = DEFAULT_MASS) -> Anthropometry:

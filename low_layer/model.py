@@ -42,6 +42,7 @@ __all__ = [
     "DEFAULT_ARM",
     "INTEGRATORS",
     "MAX_TIMESTEP",
+    "MIN_TIMESTEP",
     "BODY_NAMES",
     "CUFF_TENDONS",
     "EXO_ACTUATORS",
@@ -220,6 +221,9 @@ INTEGRATORS: Final = MappingProxyType(
 )
 #: Largest physics step accepted, s (the controller period, 5 ms, must be a whole number of steps).
 MAX_TIMESTEP: Final = 0.005
+#: Smallest physics step accepted, s: 500 steps a control period, 2 million for a 20 s block (tens of
+#: seconds); a finer step is almost surely a unit slip (ms for s) and would run for hours.
+MIN_TIMESTEP: Final = 1e-5
 
 _CUFF_FRACTION: Final = {"upper_arm": 0.5, "forearm": 0.7}  # cuff centre along the segment
 _CUFF_HALF: Final = 0.05  # half rest length of each cuff spring, m (arm4: also the lateral pair's lever arm)
@@ -253,7 +257,7 @@ def build_model(
     scene : bool
         Compile the arm's ``scene.xml`` (floor, light) rather than the model alone.
     timestep : float, optional
-        Physics step, s, in (0, :data:`MAX_TIMESTEP`] (default: the MJCF's, see the model README
+        Physics step, s, in [:data:`MIN_TIMESTEP`, :data:`MAX_TIMESTEP`] (default: the MJCF's, see the model README
         for the timestep study that chose it).
     integrator : str, optional
         A name in :data:`INTEGRATORS` (default: the MJCF's).
@@ -277,9 +281,11 @@ def build_model(
     except ValueError as exc:
         raise ModelParameterError(f"arm {which.name!r}: {source}: {exc}") from None
     if timestep is not None:
-        ok = is_number(timestep) and math.isfinite(timestep) and 0 < timestep <= MAX_TIMESTEP
+        ok = is_number(timestep) and math.isfinite(timestep) and MIN_TIMESTEP <= timestep <= MAX_TIMESTEP
         if not ok:
-            raise ModelParameterError(f"timestep: must be a number in (0, {MAX_TIMESTEP}] s, got {timestep!r}")
+            raise ModelParameterError(
+                f"timestep: must be a number in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP}] s, got {timestep!r}"
+            )
         spec.option.timestep = float(timestep)
     if integrator is not None:
         if integrator not in INTEGRATORS:

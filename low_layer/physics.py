@@ -13,7 +13,8 @@ import numpy as np
 from .anthropometry import DEFAULT_HEIGHT, DEFAULT_MASS, ModelParameterError
 from .arm import ArmExo
 from .controllers import Plant
-from .model import _ARMS, ARMS, BUILT_IN_ARMS, DEFAULT_ARM, ArmSpec, arm_spec, build_model
+from .errors import is_number
+from .model import _ARMS, ARMS, BUILT_IN_ARMS, DEFAULT_ARM, INTEGRATORS, ArmSpec, arm_spec, build_model
 from .patient.joints import PLANAR_ARM, PatientArm, joint_kinds
 from .rates import CONTROL_DT
 from .serial_chain import chain_rows
@@ -73,7 +74,6 @@ class BlockPhysics:
 SPARE_DATA: Final = 64
 
 
-@lru_cache(maxsize=32)
 def block_physics(
     height: float,
     mass: float,
@@ -97,6 +97,18 @@ def block_physics(
     ModelParameterError
         On a bad body, physics option or arm name.
     """
+    arm_spec(arm)  # the arguments are checked before the cache hashes them
+    for name, value in (("height", height), ("mass", mass), ("timestep", timestep)):
+        if value is not None and not is_number(value):
+            raise ModelParameterError(f"{name}: must be a number, got {value!r}")
+    if integrator is not None and not isinstance(integrator, str):
+        raise ModelParameterError(f"integrator: unknown integrator {integrator!r}; known: {list(INTEGRATORS)}")
+    return _physics(height, mass, timestep, integrator, arm)
+
+
+@lru_cache(maxsize=32)
+def _physics(height: float, mass: float, timestep: float | None, integrator: str | None, arm: str) -> BlockPhysics:
+    """:func:`block_physics` of checked arguments, cached."""
     spec = arm_spec(arm)
     model = build_model(height=height, mass=mass, timestep=timestep, integrator=integrator, arm=arm)
     plant = Plant.from_arm(ArmExo(model, spec), height=height, mass=mass, dt=CONTROL_DT)
@@ -135,7 +147,9 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
     ModelParameterError
         Naming the arm and what is wrong: a built-in or taken name, a model that does not compile,
         an element the map names that the model lacks, joints that are not serial chains of hinges,
-        no ``home`` keyframe, joint kinds or a design pose of another length.
+        no ``home`` keyframe, joint kinds or a design pose of another length, a hinge without a range,
+        a motor that is not a plain ``motor`` of gear 1 on the joint the map pairs it with or has no
+        ``ctrlrange`` around 0, no cuff tendon or one without stiffness, no body to log.
     """
     if not isinstance(spec, ArmSpec):
         raise ModelParameterError(f"spec: expected an ArmSpec, got {type(spec).__name__}")
@@ -181,7 +195,7 @@ def register_arm(spec: ArmSpec, *, replace: bool = False) -> ArmSpec:
         message = " ".join(str(exc).strip(chr(34)).split()).removeprefix(f"arm {name!r}: ")  # MuJoCo's: one line
         raise ModelParameterError(f"arm {name!r}: {message}") from None
     _ARMS[name] = spec
-    block_physics.cache_clear()
+    _physics.cache_clear()
     return spec
 
 
@@ -237,4 +251,4 @@ def unregister_arm(name: str) -> None:
     if name not in ARMS:
         raise ModelParameterError(f"arm {name!r}: not registered; registered: {list(ARMS)}")
     del _ARMS[name]
-    block_physics.cache_clear()
+    _physics.cache_clear()

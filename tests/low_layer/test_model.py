@@ -7,6 +7,7 @@ import pytest
 from low_layer.anthropometry import ModelParameterError, anthropometry
 from low_layer.arm import ArmExo
 from low_layer.model import BODY_NAMES, CUFF_TENDONS, EXO_JOINTS, HUMAN_JOINTS, build_model, load_model
+from low_layer.physics import block_physics
 from low_layer.rigid import RigidModel, rigid_dynamics
 
 
@@ -65,10 +66,28 @@ def test_scaling_by_height_and_mass() -> None:
     assert np.allclose(d.ten_length, tall.tendon_lengthspring[:, 0])
 
 
-@pytest.mark.parametrize(("kw", "name"), [({"mass": -75.0}, "mass"), ({"height": float("nan")}, "height")])
+@pytest.mark.parametrize(
+    ("kw", "name"), [({"mass": -75.0}, "mass"), ({"height": float("nan")}, "height"), ({"height": "1.75"}, "height")]
+)
 def test_bad_body_parameters_are_rejected(kw: dict[str, float], name: str) -> None:
     with pytest.raises(ModelParameterError, match=name):
         build_model(**kw)
+
+
+@pytest.mark.parametrize(
+    ("args", "kw", "message"),
+    [
+        (("1.75", 75.0), {"arm": "arm4"}, "height: must be a number, got '1.75'"),
+        ((1.75, True), {}, "mass: must be a number, got True"),
+        ((1.75, 75.0), {"arm": ["arm4"]}, "arm: unknown arm \\['arm4'\\]"),
+        ((1.75, 75.0), {"timestep": 1e-7}, "timestep: must be a number in \\[1e-05, 0.005\\] s, got 1e-07"),
+        ((1.75, 75.0), {"integrator": 3}, "integrator: unknown integrator 3"),
+    ],
+)
+def test_block_physics_refuses_bad_arguments_before_building(args, kw, message) -> None:
+    # one line of the project's error, never a TypeError from the cache's hashing or from MjSpec
+    with pytest.raises(ModelParameterError, match=message):
+        block_physics(*args, **kw)
 
 
 def test_rigid_model_matches_mujoco_when_cuffs_are_at_rest() -> None:
