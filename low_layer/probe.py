@@ -22,6 +22,11 @@ the reaches, hold drift, an NIHSS item-5 estimate and a Fugl-Meyer-like 0-66 pro
 positioning: the exo holds the arm where it is while the patient relaxes, so that a rest is never a
 limp arm in a transparent exo, and the next block starts with the exo already carrying the arm.
 
+A block that ends in a safety stop is scored as it is (the exo ramps to transparent and the block runs
+to its end: what the patient then does is the test's outcome). A block that diverges is a simulation
+failure, not patient behaviour (its trace stops early): the probe raises :class:`ProbeError` naming
+the block, the patient, the seed, when and why, instead of scoring it.
+
 :func:`fresh_probe` is the probe of a patient no block has touched yet (a study's baseline),
 remembered in the process: a trial's policies, and a sensitivity study's parameter samples, meet the
 same patient at enrolment with the same seed, so its baseline is run once.
@@ -47,7 +52,7 @@ from .model import DEFAULT_ARM, arm_spec
 from .outcomes.probe_score import ProbeScore, score_probe
 from .patient import PATIENTS, PatientParams, PatientState
 from .physics import block_physics
-from .results import LowLevelState
+from .results import BlockResult, LowLevelState
 
 __all__ = [
     "HOLD_POSE",
@@ -60,6 +65,7 @@ __all__ = [
     "SupportedRest",
     "fresh_probe",
     "fresh_state",
+    "require_scorable",
     "run_probe",
     "supported_rest",
 ]
@@ -86,7 +92,27 @@ _HOLD_BLOCK: Final = HOLD_TIME + 0.5  # room for a 0.5 s lead-in if positioning 
 
 
 class ProbeError(LowLayerError):
-    """Bad argument to the probe; the message names it."""
+    """Bad argument to the probe, or a probe block that diverged; the message names it."""
+
+
+def require_scorable(
+    result: BlockResult, block: str, params: PatientParams, seed: int, error: type[LowLayerError], scored: str
+) -> BlockResult:
+    """``result``, unless its block diverged: then ``error``, one line naming the block, patient, seed, when and why.
+
+    A diverged block's trace ends at the divergence (a safety stop's runs to the end and is scored):
+    what it holds is the simulation failing, not the patient, so the probe cannot be scored from it.
+    """
+    if result.status != "diverged":
+        return result
+    event = next((e for e in result.events if e.kind == "diverged"), None)
+    when = result.metrics.valid_duration if event is None else event.time
+    why = "no divergence event" if event is None else event.message
+    why = why.removeprefix("simulation diverged (").removesuffix("); block stopped")
+    raise error(
+        f"probe block {block!r} of patient {params.name!r} (seed {seed}) diverged at t = {when:g} s ({why}): "
+        f"cannot score {scored}"
+    )
 
 
 def _params(patient: object) -> PatientParams:
@@ -182,6 +208,12 @@ def run_probe(
     Returns
     -------
     ProbeScore
+
+    Raises
+    ------
+    ProbeError
+        A bad argument, or a block of the probe diverged (the message names the block, when and why;
+        the probe stops there). The 3D arm's probe raises :class:`~low_layer.probe3d.Probe3DError`.
     """
     params = _params(patient)
     try:
@@ -199,9 +231,14 @@ def run_probe(
     seed = int(seed)
     patient_state = LowLevelState().patient if state is None else state.patient
     start = LowLevelState(patient=dataclasses.replace(patient_state, effort=1.0))
-    reach = run_block("transparent", "active", params, PROBE_REACHES.period, seed, start, PROBE_REACHES)
-    placed = run_block("passive_tracking", "passive", params, POSITION_TIME, seed + 1, reach.final_state, _POSITIONING)
-    hold = run_block("transparent", "active", params, _HOLD_BLOCK, seed + 2, placed.final_state, _HOLD)
+
+    def block(controller: str, strategy: str, duration: float, k: int, at: LowLevelState, ex: Exercise) -> BlockResult:
+        result = run_block(controller, strategy, params, duration, seed + k, at, ex)
+        return require_scorable(result, ex.name, params, seed + k, ProbeError, "the probe")
+
+    reach = block("transparent", "active", PROBE_REACHES.period, 0, start, PROBE_REACHES)
+    placed = block("passive_tracking", "passive", POSITION_TIME, 1, reach.final_state, _POSITIONING)
+    hold = block("transparent", "active", _HOLD_BLOCK, 2, placed.final_state, _HOLD)
     body = anthropometry(params.body_height, params.body_mass)
     tr = reach.trace
     fs = 1.0 / float(tr.time[1] - tr.time[0])

@@ -44,6 +44,11 @@ arm's elevation over the last second. Last, the work area of Sukal et al. (2007)
 (:func:`~low_layer.work_area_test.run_work_area_test`, with its own fresh patient: it does not carry
 the probe's fatigue): their ratio is :attr:`Probe3D.work_area_ratio`.
 
+Blocks that end in a safety stop are scored as they are (the block runs to its end, the exo
+transparent; :attr:`Probe3D.statuses` lists them); a block that diverges (a placement or a movement)
+is a simulation failure, not patient behaviour: the probe stops there with :class:`Probe3DError`
+naming the block, the patient, the seed, when and why.
+
 ``python -m low_layer.probe3d`` prints the item scores, the item total and the continuous proxy of the
 three presets.
 """
@@ -72,7 +77,7 @@ from .outcomes.fm_items import MOVEMENTS, CoordinationTrace, MovementTrace
 from .outcomes.probe3d_score import FMItemScores, score_fm_items
 from .patient import PATIENTS, PatientParams, PatientState
 from .physics import block_physics
-from .probe import run_probe
+from .probe import require_scorable, run_probe
 from .results import BlockResult, LowLevelState
 from .tasks import mouth_target
 from .work_area_test import run_work_area_test
@@ -130,7 +135,7 @@ BLOCKS: Final = (*MOVEMENTS, "coordination", "nihss_hold")
 
 
 class Probe3DError(LowLayerError):
-    """Bad argument to the 3D probe; the message names it."""
+    """Bad argument to the 3D probe, or a probe block that diverged; the message names it."""
 
 
 @dataclass(frozen=True)
@@ -310,6 +315,7 @@ class _Session:
 
     def _run(self, controller: str, strategy: str, duration: float, state: LowLevelState, ex: JointExercise):
         result = run_block(controller, strategy, self.params, duration, self.seed, state, ex, arm=ARM)
+        require_scorable(result, ex.name, self.params, self.seed, Probe3DError, "the FM-UE items")
         self.seed += 1
         self.patient = result.final_state.patient
         return result
@@ -360,6 +366,12 @@ def run_probe3d(patient: str | PatientParams, state: LowLevelState | None = None
     Returns
     -------
     Probe3D
+
+    Raises
+    ------
+    Probe3DError
+        A bad argument, or a block diverged (the message names the block, when and why; the probe
+        stops there).
     """
     params = _params(patient)
     if state is not None and not isinstance(state, LowLevelState):
