@@ -105,6 +105,8 @@ def rest(
     LowLevelState
         Same arm pose at rest, exo torque zero, patient state recovered.
     """
+    if not isinstance(state, LowLevelState):
+        raise BlockError(f"state: expected LowLevelState (a block's final_state), got {type(state).__name__}")
     params = resolve_patient(patient, error=BlockError)
     try:
         spec = arm_spec(arm)

@@ -27,7 +27,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from low_layer.errors import LowLayerError
+from low_layer.errors import LowLayerError, is_number
 
 __all__ = [
     "ARM4_EXERCISE",
@@ -100,10 +100,11 @@ class _Cycle:
     hold_time: float
 
     def _check_times(self) -> None:
-        if not (np.isfinite(self.reach_time) and self.reach_time > 0):
-            raise ExerciseError(f"reach_time: must be a finite number > 0 s, got {self.reach_time}")
-        if not (np.isfinite(self.hold_time) and self.hold_time >= 0):
-            raise ExerciseError(f"hold_time: must be a finite number >= 0 s, got {self.hold_time}")
+        # is_number first: np.isfinite raises TypeError on a str, and a bool is not a duration
+        if not (is_number(self.reach_time) and np.isfinite(self.reach_time) and self.reach_time > 0):
+            raise ExerciseError(f"reach_time: must be a finite number > 0 s, got {self.reach_time!r}")
+        if not (is_number(self.hold_time) and np.isfinite(self.hold_time) and self.hold_time >= 0):
+            raise ExerciseError(f"hold_time: must be a finite number >= 0 s, got {self.hold_time!r}")
 
     def _set_table(self, arr: NDArray[np.float64]) -> None:
         table = arr.copy()

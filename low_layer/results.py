@@ -104,7 +104,12 @@ class LowLevelState:
             value = getattr(self, name)
             if value is None and name != "tau_exo":
                 continue
-            a = np.asarray(value, dtype=np.float64)
+            try:
+                a = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError):  # strings, ragged nesting, objects
+                raise BlockError(
+                    f"state.{name}: expected a vector of numbers (one per joint or dof), got {value!r}"
+                ) from None
             if a.ndim != 1 or a.size < 1:
                 raise BlockError(f"state.{name}: expected a vector (one value per joint or dof), got shape {a.shape}")
             if not np.isfinite(a).all():

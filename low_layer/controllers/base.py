@@ -20,7 +20,7 @@ from __future__ import annotations
 import functools
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar, Final, NamedTuple
 
@@ -50,6 +50,7 @@ __all__ = [
     "OBSERVATION_ROWS",
     "STATE",
     "check_param",
+    "check_per_joint",
     "observation_array",
     "spread",
 ]
@@ -73,6 +74,29 @@ def check_param(name: str, value: float, lo: float, hi: float = math.inf) -> Non
     ok = is_number(value) and not math.isnan(value) and lo <= value <= hi
     if not ok or (math.isinf(value) and not math.isinf(hi)):
         raise ControllerError(f"{name}: must be a number in [{lo}, {hi}], got {value!r}")
+
+
+def _length(values: object) -> int | None:
+    """``len(values)`` of a sequence (tuple, list, array) of values; None for what is not one: a lone
+    number, a str, a set (unordered), a 0-d array.
+    """  # noqa: D205
+    if isinstance(values, (str, bytes)) or not isinstance(values, (Sequence, np.ndarray)):
+        return None
+    try:
+        return len(values)
+    except TypeError:  # a 0-d array
+        return None
+
+
+def check_per_joint(name: str, values: tuple[float, ...], lo: float, hi: float = math.inf) -> None:
+    """Raise :class:`ControllerError` unless ``values`` is a non-empty sequence (a ``(shoulder, elbow)``
+    pair or one per joint) of numbers each passing :func:`check_param` (``name[j]`` names a bad one).
+    """  # noqa: D205
+    n = _length(values)
+    if n is None or n < 1:
+        raise ControllerError(f"{name}: expected a (shoulder, elbow) pair or one number per joint, got {values!r}")
+    for j in range(n):
+        check_param(f"{name}[{j}]", values[j], lo, hi)
 
 
 class Observation(NamedTuple):
@@ -142,27 +166,36 @@ class ControllerState:
     def __post_init__(self) -> None:
         if not (is_number(self.assistance) and 0.0 <= self.assistance <= 1.0):
             raise ControllerError(f"assistance: must be in [0, 1], got {self.assistance!r}")
+        if self.levels is not None and _length(self.levels) is None:
+            raise ControllerError(f"levels: expected one value in [0, 1] per joint, got {self.levels!r}")
         levels = (self.assistance, self.assistance) if self.levels is None else tuple(self.levels)
         if len(levels) < 1 or not all(is_number(x) and 0.0 <= x <= 1.0 for x in levels):
             raise ControllerError(f"levels: expected one value in [0, 1] per joint, got {self.levels!r}")
         object.__setattr__(self, "levels", tuple(float(x) for x in levels))
 
 
-def spread(values: tuple[float, ...], groups: tuple[int, ...], name: str = "values") -> tuple[float, ...]:
+def spread(
+    values: tuple[float, ...], groups: tuple[int, ...], name: str = "values", joints: tuple[str, ...] = ()
+) -> tuple[float, ...]:
     """One value per joint: ``values`` itself if it has one per joint, else a ``(shoulder, elbow)`` pair
     spread over the joints by their groups (0 shoulder, 1 elbow; :mod:`low_layer.patient.joints`).
+
+    ``name`` is the parameter ``values`` came from and ``joints`` the joints' names, for the message.
 
     Raises
     ------
     ControllerError
-        Naming ``name``, for another length.
+        Naming ``name``, for another length or what is not a sequence.
     """  # noqa: D205
     n = len(groups)
-    if len(values) == n:
+    size = _length(values)
+    if size == n:
         return tuple(float(x) for x in values)
-    if len(values) != 2:
+    if size != 2:
+        which = f": {', '.join(joints)}" if len(joints) == n else ""
+        got = f"{size} ({values!r})" if size is not None else repr(values)
         raise ControllerError(
-            f"{name}: expected {n} values (one per joint) or a (shoulder, elbow) pair, got {values!r}"
+            f"{name}: expected {n} values (one per joint{which}) or a (shoulder, elbow) pair, got {got}"
         )
     return tuple(float(values[g]) for g in groups)
 
@@ -237,9 +270,11 @@ class Plant:
         """Number of joints."""
         return len(self.torque_limit)
 
-    def per_joint(self, pair: tuple[float, ...]) -> tuple[float, ...]:
-        """:func:`spread` of ``pair`` over this plant's joints (:attr:`joint_groups`)."""
-        return spread(pair, self.joint_groups)
+    def per_joint(self, pair: tuple[float, ...], name: str = "values") -> tuple[float, ...]:
+        """:func:`spread` of ``pair`` over this plant's joints (:attr:`joint_groups`); ``name``: the
+        parameter it came from, for the message (e.g. ``"ResistiveParams.damping"``).
+        """  # noqa: D205
+        return spread(pair, self.joint_groups, name, self.joint_names)
 
     @classmethod
     def from_arm(cls, arm: ArmExo, *, height: float, mass: float, dt: float) -> Plant:

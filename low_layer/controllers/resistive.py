@@ -23,6 +23,7 @@ from .base import (
     Observation,
     Pair,
     check_param,
+    check_per_joint,
 )
 from .compensation import COMPENSATION, compensation, compensation_constants
 from .design import check_coupled_loop
@@ -48,10 +49,7 @@ class ResistiveParams(ControllerParams):
     friction_velocity: float = 0.05
 
     def __post_init__(self) -> None:
-        if len(self.damping) < 1:
-            raise ValueError(f"damping: expected (shoulder, elbow) or one value per joint, got {self.damping!r}")
-        for j, b in enumerate(self.damping):
-            check_param(f"damping[{j}]", b, 0.0, 100.0)
+        check_per_joint("damping", self.damping, 0.0, 100.0)
         check_param("friction_scale", self.friction_scale, 0.0, 1.0)
         check_param("friction_velocity", self.friction_velocity, 1e-4, 10.0)
 
@@ -72,7 +70,7 @@ class Resistive(Controller):
 
     def _check_design(self) -> None:
         p: ResistiveParams = self.params  # type: ignore[assignment]
-        damping = self.plant.per_joint(p.damping)
+        damping = self.plant.per_joint(p.damping, "ResistiveParams.damping")
         for j, joint in enumerate(self.plant.coupled_joints()):
             check_coupled_loop(joint, kp=0.0, kd=damping[j], kf=0.0, dt=self.plant.dt, controller=self.name)
         comp = compensation_constants(self.plant, p.friction_scale, p.friction_velocity)

@@ -28,7 +28,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..jit import inlined
 from ..layout import Layout
-from .base import OBSERVATION_ROWS, ControllerError, Observation, Pair, check_param, observation_array, spread
+from .base import (
+    OBSERVATION_ROWS,
+    ControllerError,
+    Observation,
+    Pair,
+    check_param,
+    check_per_joint,
+    observation_array,
+    spread,
+)
 
 __all__ = ["LIMITS", "STATE", "SafetyEvent", "SafetyLimits", "Supervisor", "slew", "within_limits"]
 
@@ -59,12 +68,7 @@ class SafetyLimits:
         check_param("rate_limit", self.rate_limit, 1e-6, 1e6)
         check_param("range_margin", self.range_margin, 0.0, 1.0)
         check_param("max_speed", self.max_speed, 1e-6, 1e3)
-        if len(self.max_interaction) < 1:
-            raise ControllerError(
-                f"max_interaction: expected (shoulder, elbow) or one per joint, got {self.max_interaction!r}"
-            )
-        for j in range(len(self.max_interaction)):
-            check_param(f"max_interaction[{j}]", self.max_interaction[j], 1e-6, 1e4)
+        check_per_joint("max_interaction", self.max_interaction, 1e-6, 1e4)
 
 
 @dataclass(frozen=True)
@@ -147,7 +151,9 @@ class Supervisor:
         self._lim = tuple(float(x) for x in lim)
         self._lo = tuple(float(x) for x in rng[:, 0] + self.limits.range_margin)
         self._hi = tuple(float(x) for x in rng[:, 1] - self.limits.range_margin)
-        self._imax = spread(self.limits.max_interaction, tuple(joint_groups), "max_interaction")
+        self._imax = spread(
+            self.limits.max_interaction, tuple(joint_groups), "SafetyLimits.max_interaction", tuple(joint_names)
+        )
         v = float(self.limits.max_speed)
         #: Constants of :func:`within_limits` and :func:`slew` (:data:`LIMITS`): scalars and per joint.
         self.constants, self.joint_constants = LIMITS.pack(

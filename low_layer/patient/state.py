@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from low_layer.errors import LowLayerError
+from low_layer.errors import LowLayerError, is_number
 
 from .fatigue import FRESH
 
@@ -83,15 +83,15 @@ class PatientState:
         if bad.size:
             raise PatientError(f"fatigue[{int(bad[0])}]: MA + MR + MF must be 1, got {sums[bad[0]]}")
         object.__setattr__(self, "fatigue", fat)
-        if not 0.0 <= self.effort <= 1.0:
-            raise PatientError(f"effort: must be in [0, 1], got {self.effort}")
+        if not (is_number(self.effort) and 0.0 <= self.effort <= 1.0):
+            raise PatientError(f"effort: must be a number in [0, 1], got {self.effort!r}")
         object.__setattr__(self, "effort", float(self.effort))
         history = np.zeros((0, n)) if self.reflex_history is None else self.reflex_history
         noise = np.zeros(n) if self.noise_state is None else self.noise_state
         object.__setattr__(self, "reflex_history", _frozen(history, (0, n), "reflex_history"))
         object.__setattr__(self, "noise_state", _frozen(noise, (n,), "noise_state"))
-        if not (math.isfinite(self.time) and self.time >= 0):
-            raise PatientError(f"time: must be a finite number >= 0 s, got {self.time}")
+        if not (is_number(self.time) and math.isfinite(self.time) and self.time >= 0):
+            raise PatientError(f"time: must be a finite number >= 0 s, got {self.time!r}")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PatientState):
