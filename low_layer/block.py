@@ -34,7 +34,7 @@ from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
 from .patient.joints import PLANAR_ARM
 from .physics import BlockPhysics, block_physics
-from .rates import MAX_DURATION, PATIENT_DT
+from .rates import CONTROL_DT, MAX_DURATION, PATIENT_DT
 from .results import BlockError, BlockResult, LowLevelState
 from .stepping import setup_block, simulate
 
@@ -62,8 +62,11 @@ def check_block_args(
     resolve_controller(controller)
     strat = resolve_strategy(strategy, error=BlockError)
     params = resolve_patient(patient, error=BlockError)
-    if not (is_number(duration) and math.isfinite(duration) and 0 < duration <= MAX_DURATION):
-        raise BlockError(f"duration: must be a finite number in (0, {MAX_DURATION}] s, got {duration!r}")
+    if not (is_number(duration) and math.isfinite(duration) and CONTROL_DT <= duration <= MAX_DURATION):
+        raise BlockError(
+            f"duration: must be a finite number in [{CONTROL_DT}, {MAX_DURATION}] s (one control period to an hour), "
+            f"got {duration!r}"
+        )
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise BlockError(f"seed: must be a non-negative int, got {seed!r}")
     if state is not None and not isinstance(state, LowLevelState):
@@ -149,7 +152,8 @@ def run_block(
         A name in :data:`low_layer.PATIENTS` or custom parameters (their body height and mass also
         scale the model).
     duration : float
-        Simulated seconds, in (0, 3600].
+        Simulated seconds, in [0.005, 3600]: whole control periods of 5 ms are simulated, the nearest
+        number to ``duration`` (``result.duration`` is the value asked for).
     seed : int
         Seed of the patient's motor noise; the same arguments give the same result, bit for bit.
     state : LowLevelState, optional

@@ -127,6 +127,7 @@ def setup_block(
     n = physics.spec.n_joints
     state_in = LowLevelState(PatientState.fresh(n), tau_exo=np.zeros(n)) if state is None else state
     _check_state(state_in, arm)
+    _check_targets(exercise, arm, placed=state_in.qpos is None)
     if state_in.qpos is None:
         arm.set_pose(exercise.target_array[0])
         if state_in.qvel is not None:
@@ -184,6 +185,29 @@ def _check_state(state: LowLevelState, arm: ArmExo) -> None:
     for name, value, size in (("state.qpos", state.qpos, m.nq), ("state.qvel", state.qvel, m.nv)):
         if value is not None and len(value) != size:
             raise BlockError(f"{name}: expected {size} values for arm {arm.spec.name!r}, got {len(value)}")
+
+
+def _check_targets(exercise: Exercise | JointExercise, arm: ArmExo, *, placed: bool) -> None:
+    """Raise :class:`BlockError` for a target outside the arm's joint ranges (the human's; the exo's too
+    for the first target when the block places the arm there).
+
+    A target the exo cannot reach is a test of its safety stop (the supervisor stops at the exo's
+    range); one the human joint cannot reach, or a start pose outside either, is not a motion.
+    """  # noqa: D205
+    targets = np.asarray(exercise.target_array, dtype=np.float64)
+    checks = [("the human", arm.human_range, targets)]
+    if placed:
+        checks.append(("the exo", arm.exo_range, targets[:1]))
+    for who, ranges, rows in checks:
+        lo, hi = ranges[:, 0], ranges[:, 1]
+        bad = np.argwhere((rows < lo - 1e-9) | (rows > hi + 1e-9))
+        if bad.size:
+            k, j = (int(x) for x in bad[0])
+            joint = arm.spec.human_joints[j] if who == "the human" else arm.spec.exo_joints[j]
+            raise BlockError(
+                f"exercise: {exercise.name!r} target {k} puts joint {joint!r} at {rows[k, j]:.4g} rad, outside "
+                f"{who}'s range [{lo[j]:.4g}, {hi[j]:.4g}] on arm {arm.spec.name!r}"
+            )
 
 
 def _index(setups: Sequence[BlockSetup]) -> NDArray[np.intp]:

@@ -10,10 +10,11 @@ import pytest
 from low_layer import CONTROLLERS, PATIENTS, STRATEGIES, BlockMetrics, BlockResult, LowLevelState, rest, run_block
 from low_layer.controllers import ControllerState
 from low_layer.controllers.assist_as_needed import AssistAsNeededParams
-from low_layer.exercise import Exercise
+from low_layer.exercise import Exercise, JointExercise
 from low_layer.patient import Patient, PatientParams, PatientState
 from low_layer.physics import block_physics
 from low_layer.rates import CONTROL_DT
+from low_layer.results import BlockError
 
 
 def _finite_metrics(r: BlockResult) -> None:
@@ -111,6 +112,17 @@ def test_a_block_diverged_at_its_first_period_is_reported(arm: str) -> None:
     assert not np.asarray(r.final_state.qvel).any()
 
 
+def test_a_target_outside_the_arm_s_joint_ranges_is_refused_before_the_block() -> None:
+    # the arm placed at -5 rad used to "diverge" at t = 0, hiding the bad target
+    wild = JointExercise(((-5.0,) * 4, (0.3, 0.3, 0.0, 1.4)), ((-10.0, 10.0),) * 4)
+    with pytest.raises(BlockError, match="target 0 puts joint 'shoulder_flex' at -5 rad, outside the human's range"):
+        run_block("transparent", duration=1.0, arm="arm4", exercise=wild)
+    # the planar arm placed at a first target the exo cannot reach (its elbow stops at 2.09 rad)
+    start_beyond = Exercise(targets=((0.3, 2.4), (0.3, 1.4)), reach_time=1.0, hold_time=0.5)
+    with pytest.raises(BlockError, match="target 0 puts joint 'exo_elbow' at 2.4 rad, outside the exo's range"):
+        run_block("passive_tracking", duration=1.0, exercise=start_beyond)
+
+
 def test_safety_stop_when_the_exo_reaches_its_range() -> None:
     beyond = Exercise(targets=((0.3, 1.4), (0.3, 2.4)), reach_time=1.0, hold_time=0.5)  # exo elbow stops at 2.09
     r = run_block("passive_tracking", "passive", "moderate", duration=3.0, exercise=beyond)
@@ -128,6 +140,7 @@ def test_safety_stop_when_the_exo_reaches_its_range() -> None:
         ({"patient": "zombie"}, "patient"),
         ({"duration": float("nan")}, "duration"),
         ({"duration": -1.0}, "duration"),
+        ({"duration": 1e-9}, "duration: must be a finite number in \\[0.005, 3600"),
         ({"seed": -3}, "seed"),
         ({"state": "fresh"}, "state"),
     ],
