@@ -21,14 +21,17 @@ alone (``run_periods``, timed inside each block) is printed after, with what the
 per call of the same parts through their Python API (``Patient.step``, ``divergence``, each
 controller's ``torque`` with ``Supervisor.filter``: one compiled kernel call each plus the argument
 conversions; the block loop itself runs them compiled, without these calls) beside the physics of
-one control period. With ``--compile``, last, the time of ``import low_layer`` (which loads no numba),
-of ``low_layer.compile_pending()`` (numba imported, nothing compiled) and of a first 0.1 s block in
-fresh processes: with an empty numba cache (everything compiled) and then with that cache warm
-(compiled code loaded).
+one control period. With ``--kernels``, the wall time per call of the compiled kernels the loop runs (the
+patient's step, each controller's command, the supervisor), each in a compiled loop on fixed inputs: their
+cost without Python and without the physics around them. With ``--compile``, last, the time of ``import
+low_layer`` (which loads no numba), of ``low_layer.compile_pending()`` (numba imported, nothing compiled) and
+of a first 0.1 s block in fresh processes: with an empty numba cache (everything compiled) and then with that
+cache warm (compiled code loaded).
 
 Usage::
 
-    python benchmarks/bench_block.py [--repeats 7] [--duration 20] [--patient moderate] [--arm arm_exo] [--compile]
+    python benchmarks/bench_block.py [--repeats 7] [--duration 20] [--patient moderate] [--arm arm_exo]
+        [--compile] [--kernels]
 
 ``--arm arm4`` times the four-joint 3D arm (its own model for bare stepping, its default exercise).
 """
@@ -74,6 +77,9 @@ def main() -> None:
     parser.add_argument("--patient", default="moderate")
     parser.add_argument("--arm", default=DEFAULT_ARM, choices=list(ARMS))
     parser.add_argument("--compile", action="store_true", help="also time the first call with an empty / warm cache")
+    parser.add_argument(
+        "--kernels", action="store_true", help="also time the loop's compiled kernels alone (compiles them: ~1 min)"
+    )
     args = parser.parse_args()
 
     physics = block_physics(1.75, 75.0, arm=args.arm)
@@ -141,6 +147,8 @@ def main() -> None:
         rest = med(t[1] - x for t, x in zip(block_t[name], loop_t[name], strict=True))
         print(f"    {name:28s} loop {lc * 1e3:6.1f}ms ratio {rl:5.2f}; outside the loop {rest * 1e3:5.2f}ms per block")
     per_call(args.patient, n_phys, bc, args.arm)
+    if args.kernels:
+        kernels(args.patient, args.arm)
     if args.compile:
         compile_cost()
 
@@ -249,6 +257,72 @@ def per_call(patient: str, n_phys: int, bare_cpu: float, arm_name: str = DEFAULT
         fallback = Transparent(None, physics.plant).torque
         t = cost(partial(_filtered, sup, ctrl, obs, fallback))
         print(f"    {name + ' torque + supervisor':46s} {t * 1e6:5.2f} us")
+
+
+def kernels(patient: str, arm_name: str, calls: int = 20_000) -> None:
+    """Median wall time per call of the compiled kernels the loop runs, each in a compiled loop of ``calls``.
+
+    The patient's step, each controller's command and the supervisor's check and slew, on the arrays of
+    a block set up as the loop gets them, at fixed inputs (the exercise's start, a 0.05 rad error):
+    what each costs without Python and without the physics around it.
+    """
+    import numba
+
+    from low_layer.controllers.base import OBSERVATION_ROWS
+    from low_layer.controllers.kinds import controller_torque
+    from low_layer.controllers.safety import slew, within_limits
+    from low_layer.patient import PATIENTS
+    from low_layer.patient.kernel import INPUTS, OUTPUTS, patient_step
+    from low_layer.patient.strategies import STRATEGIES
+    from low_layer.stepping import setup_block
+
+    @numba.njit
+    def patient_loop(n, c, cj, x, xj, line, draws, sensed, out):  # type: ignore[no-untyped-def]
+        for k in range(n):
+            patient_step(c, cj, x, xj, line, draws[k % draws.shape[0]], sensed, out)
+
+    @numba.njit
+    def controller_loop(n, kind, c, cj, s, sj, obs, work):  # type: ignore[no-untyped-def]
+        for _ in range(n):
+            controller_torque(kind, c, cj, s, sj, obs, work)
+
+    @numba.njit
+    def supervisor_loop(n, c, cj, sj, obs, tau):  # type: ignore[no-untyped-def]
+        for _ in range(n):
+            within_limits(c, cj, obs, tau)
+            slew(c, cj, sj, tau)
+
+    physics = block_physics(1.75, 75.0, arm=arm_name)
+    exercise, nj = DEFAULT_EXERCISES[arm_name], physics.spec.n_joints
+
+    def best(fn: Callable[[], object]) -> float:
+        fn()  # compile
+        runs = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            fn()
+            runs.append((time.perf_counter() - t0) / calls)
+        return statistics.median(runs)
+
+    print(f"  compiled kernels alone (wall, median of 5 x {calls} calls in a compiled loop, fixed inputs)")
+    for i, name in enumerate(CONTROLLERS):
+        s = setup_block(name, STRATEGIES["active"], PATIENTS[patient], 20.0, 0, None, exercise, None, None, physics)
+        q0 = s.arm.q()
+        sensed = np.zeros((len(INPUTS), nj))
+        sensed[0], sensed[2], sensed[3], sensed[4] = q0, q0 + 0.05, 0.1, 0.2
+        obs = np.zeros((len(OBSERVATION_ROWS), nj))
+        obs[0], obs[3] = q0, q0 + 0.05
+        work, out = np.zeros((2, nj)), np.zeros((len(OUTPUTS), nj))
+        if i == 0:
+            arrays, draws = s.patient.arrays(), s.patient.draws(2000)
+            t = best(partial(patient_loop, calls, *arrays, draws, sensed, out))
+            print(f"    {'patient step (100 Hz)':46s} {t * 1e6:5.2f} us")
+            sup = s.supervisor.arrays()
+            t = best(partial(supervisor_loop, calls, sup[0], sup[1], sup[3], obs, work[0]))
+            print(f"    {'supervisor check and slew (200 Hz)':46s} {t * 1e6:5.2f} us")
+        ctrl = s.controller_obj.arrays()
+        t = best(partial(controller_loop, calls, s.controller_obj.kind, *ctrl, obs, work))
+        print(f"    {name + ' command (200 Hz)':46s} {t * 1e6:5.2f} us")
 
 
 _FIRST_CALL = """
