@@ -127,7 +127,9 @@ class ArmExoEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         if exercise is None and spec.name not in DEFAULT_EXERCISES:
             raise BlockError(f"exercise: arm {spec.name!r} has no default exercise; give a JointExercise")
         self.exercise = DEFAULT_EXERCISES[spec.name] if exercise is None else exercise
-        n_ex = 2 if isinstance(self.exercise, Exercise) else getattr(self.exercise, "n_joints", -1)
+        if not isinstance(self.exercise, Exercise | JointExercise):
+            raise BlockError(f"exercise: expected Exercise, JointExercise or None, got {type(self.exercise).__name__}")
+        n_ex = 2 if isinstance(self.exercise, Exercise) else self.exercise.n_joints
         if n_ex != spec.n_joints:
             raise BlockError(f"exercise: expected an exercise of arm {spec.name!r}'s {spec.n_joints} joints")
         self.episode_duration = float(episode_duration)

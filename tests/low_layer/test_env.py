@@ -106,3 +106,12 @@ def test_step_after_the_end_needs_a_reset() -> None:
 def test_episode_duration_refuses_a_bool() -> None:
     with pytest.raises(BlockError, match="^episode_duration: .* got True$"):
         ArmExoEnv(episode_duration=True)
+
+
+def test_an_exercise_that_is_not_one_is_refused_at_construction() -> None:
+    # an object with the right n_joints used to pass, then fail in reset() with an AttributeError
+    class LooksLikeOne:
+        n_joints = 4
+
+    with pytest.raises(BlockError, match="^exercise: expected Exercise, JointExercise or None, got LooksLikeOne$"):
+        ArmExoEnv(arm="arm4", exercise=LooksLikeOne())
