@@ -72,6 +72,19 @@ numpydoc_show_class_members = False  # the class page lists members through auto
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 
+# Every cross-reference must resolve (with -W, an unresolved one fails the build) except those below:
+# other projects' objects, whose documentation is not linked (the docs build offline, without
+# intersphinx inventories), and the private names autodoc shows in "Bases:" lines.
+nitpicky = True
+nitpick_ignore_regex = [
+    # the standard library: external docs not linked offline
+    (r"py:.*", r"(abc|argparse|collections|concurrent|enum|json|math|os|tomllib|typing)(\..+)?"),
+    # third-party packages: external docs not linked offline
+    (r"py:.*", r"(gymnasium|mujoco|numpy|pandas|pettingzoo|scipy|statsmodels)(\..+)?"),
+    # private base class and type variables of public classes: undocumented by design
+    (r"py:(class|obj)", r"low_layer\.(exercise\._Cycle|jit\._[PR]|memo\._V)"),
+]
+
 html_theme = "furo"
 html_title = "camdp-rehab"
 html_static_path = ["_static"]

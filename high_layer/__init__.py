@@ -4,7 +4,7 @@ Pure numpy/scipy over finite factored models; knows nothing of MuJoCo or Rerun.
 
 Subpackages and modules, one idea each:
 
-- :mod:`~high_layer.model`: the frozen factored :class:`CaMDP`; :mod:`~high_layer.joint`: the one
+- :mod:`~high_layer.model`: the frozen factored :class:`~high_layer.model.CaMDP`; :mod:`~high_layer.joint`: the one
   owner of the joint index order and the Kronecker (flat) view; :mod:`~high_layer.operators`:
   structured factor products;
 - :mod:`high_layer.solvers`: evaluation, improvement rules, co-adaptation, exact and structured solvers,

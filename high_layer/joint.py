@@ -153,7 +153,7 @@ def joint_reward(model: CaMDP) -> NDArray[np.float64]:
 
     ``"product"``: ``R0[a0] (x) Rs[a0, a1] (x) R1[a1]`` (Definition 1). ``"sum"``:
     ``R0[a0, s0, s0'] + Rs[a0, a1, ss, ss'] + R1[a1, s1, s1']``. Each factor's reward is lifted to
-    the axes ``(s0, ss, s1, s0', ss', s1')`` and :meth:`CaMDP.combine` does the rest.
+    the axes ``(s0, ss, s1, s0', ss', s1')`` and :meth:`CaMDP.combine <high_layer.model.CaMDP.combine>` does the rest.
 
     Returns
     -------

@@ -10,7 +10,8 @@ Format (one JSON object)::
 
 An action is an index into ``A0``/``A1`` or the action's label (e.g. ``"assist_as_needed"``); labels
 are resolved against the model's labels when a model is given, else against the file's ``labels``.
-Any other top-level key (``"comment"``, ``"source"``, ...) is kept in :attr:`Policy.meta`.
+Any other top-level key (``"comment"``, ``"source"``, ...) is kept in
+:class:`Policy.meta <high_layer.policy_io.Policy>`.
 """
 
 from __future__ import annotations

@@ -67,7 +67,7 @@ class SpecError(ModelError):
 
 
 def camdp_from_dict(data: Any, *, source: str = "spec") -> CaMDP:
-    """Build a :class:`CaMDP` from a parsed spec object.
+    """Build a :class:`~high_layer.model.CaMDP` from a parsed spec object.
 
     Parameters
     ----------

@@ -14,7 +14,8 @@ Modules, one idea each:
   controllers and their safety supervisor;
 - :mod:`~low_layer.rates`: the block's rates (physics, controller, patient, trace, poses);
   :mod:`~low_layer.physics`: the compiled model and plant a block runs on;
-- :mod:`~low_layer.block`: :func:`run_block` and :func:`rest`; :mod:`~low_layer.batch`: :func:`run_blocks`;
+- :mod:`~low_layer.block`: :func:`~low_layer.block.run_block` and :func:`~low_layer.block.rest`;
+  :mod:`~low_layer.batch`: :func:`~low_layer.batch.runner.run_blocks`;
 - :mod:`~low_layer.stepping`: setting blocks up and running them (one driver for one block or many),
   :mod:`~low_layer.loop`: the compiled block loop (``numba``; ``mj_step`` through MuJoCo's C symbol),
   on per-joint arrays; :mod:`~low_layer.layout`: the named parameter layouts of its components
@@ -26,11 +27,12 @@ Importing the package is cheap: it registers the env with Gymnasium (:mod:`~low_
 and nothing more. The names below load their module on first use (``lazy_loader``, the scientific
 Python packages' lazy attributes), so MuJoCo, SciPy and the rest load with the first of them; numba
 (and llvmlite) load, and the block loop compiles or loads from numba's cache, when the first block
-runs (:mod:`low_layer.jit`); :func:`compile_pending` says beforehand whether that first block will
-compile (20-30 s on a first run on a machine).
+runs (:mod:`low_layer.jit`); :func:`~low_layer.loop.compile_pending` says beforehand whether that first block will
+compile (20-35 s on a first run on a machine).
 
-The registries, by name: :data:`CONTROLLERS` (defined in :mod:`~low_layer.controllers`),
-:data:`PATIENTS` and :data:`STRATEGIES` (defined in :mod:`~low_layer.patient`); all read-only.
+The registries, by name: :data:`~low_layer.controllers.CONTROLLERS` (defined in :mod:`~low_layer.controllers`),
+:data:`~low_layer.patient.params.PATIENTS` and :data:`~low_layer.patient.strategies.STRATEGIES` (defined in
+:mod:`~low_layer.patient`); all read-only.
 
 >>> import low_layer
 >>> sorted(low_layer.CONTROLLERS)

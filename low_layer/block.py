@@ -145,12 +145,12 @@ def run_block(
     Parameters
     ----------
     controller : str
-        A name in :data:`low_layer.CONTROLLERS`.
+        A name in :data:`low_layer.CONTROLLERS <low_layer.controllers.CONTROLLERS>`.
     strategy : str or Strategy
-        A name in :data:`low_layer.STRATEGIES` (the patient agent's action).
+        A name in :data:`low_layer.STRATEGIES <low_layer.patient.strategies.STRATEGIES>` (the patient agent's action).
     patient : str or PatientParams
-        A name in :data:`low_layer.PATIENTS` or custom parameters (their body height and mass also
-        scale the model).
+        A name in :data:`low_layer.PATIENTS <low_layer.patient.params.PATIENTS>` or custom parameters (their body height
+        and mass also scale the model).
     duration : float
         Simulated seconds, in [0.005, 3600]: whole control periods of 5 ms are simulated, the nearest
         number to ``duration`` (``result.duration`` is the value asked for).
@@ -168,7 +168,7 @@ def run_block(
     safety : SafetyLimits, optional
         Non-default safety limits.
     physics : BlockPhysics, optional
-        Another compiled model (:func:`block_physics` with a timestep or integrator; the timestep
+        Another compiled model (:func:`~low_layer.physics.block_physics` with a timestep or integrator; the timestep
         study uses it). Default: the MJCF's physics for the patient's body and the arm.
     arm : str
         A name in :data:`low_layer.model.ARMS`: ``"arm_exo"`` (the default, planar) or ``"arm4"`` (the
@@ -181,8 +181,8 @@ def run_block(
     Raises
     ------
     ValueError
-        (:class:`BlockError`, :class:`~low_layer.controllers.ControllerError`, patient errors) on a bad
-        argument, naming it; :class:`~low_layer.controllers.UnstableDesignError` on an unstable
+        (:class:`~low_layer.results.BlockError`, :class:`~low_layer.controllers.base.ControllerError`, patient errors)
+        on a bad argument, naming it; :class:`~low_layer.controllers.design.UnstableDesignError` on an unstable
         controller design.
 
     Examples

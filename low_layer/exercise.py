@@ -45,8 +45,10 @@ __all__ = [
 ]
 
 #: Human active range of motion used to validate targets (rad): shoulder flexion 0-180 deg
-#: (extension to -60 deg), elbow flexion 0-150 deg (AAOS normal ranges; Norkin & White).
+#: (extension to -60 deg) (AAOS normal ranges; Norkin & White).
 SHOULDER_RANGE: Final = (-1.0472, 3.1416)
+#: Human active range of motion used to validate targets (rad): elbow flexion 0-150 deg (AAOS
+#: normal ranges; Norkin & White).
 ELBOW_RANGE: Final = (0.0, 2.618)
 
 

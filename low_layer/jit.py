@@ -1,4 +1,4 @@
-"""The one way the low layer compiles a formula: :func:`compiled` (``numba.njit``, cached per machine, loaded lazily).
+"""The one way the low layer compiles a formula: :func:`~.compiled` (``numba.njit``, cached per machine, loaded lazily).
 
 Compiled functions are nopython code, cached on disk next to their module (``cache=True``: compiled
 once per machine and source version, loaded in later processes), with numpy's floating-point error

@@ -194,8 +194,8 @@ def run_periods(
         Control periods to run.
     ptrs : ndarray, shape (B, len(SLOTS))
         Each row's arrays (:data:`SLOTS`) by address: its ``MjData`` arrays, its components' own constant
-        and state arrays (:meth:`~low_layer.patient.Patient.arrays`,
-        :meth:`~low_layer.controllers.Controller.arrays`, :meth:`~low_layer.controllers.Supervisor.arrays`)
+        and state arrays (:meth:`~low_layer.patient.generator.Patient.arrays`,
+        :meth:`~low_layer.controllers.base.Controller.arrays`, :meth:`~low_layer.controllers.safety.Supervisor.arrays`)
         and its records, all C-contiguous (float64 unless said otherwise), advanced in place. The
         caller keeps them alive.
     dims : ndarray, shape (B, len(SLOTS), 2)
@@ -336,10 +336,10 @@ def _argument_examples() -> tuple[object, ...]:
 
 
 def compile_pending() -> bool:
-    """Whether the next block (:func:`~low_layer.block.run_block` or :func:`~low_layer.batch.run_blocks`) compiles.
+    """Whether the next block (:func:`~.block.run_block` or :func:`~.run_blocks`) compiles.
 
     ``True`` on a first run on this machine (or after the low layer's source changed, or with an
-    empty ``NUMBA_CACHE_DIR``): the first block then takes about 20-30 s more while numba compiles
+    empty ``NUMBA_CACHE_DIR``): the first block then takes about 20-35 s more while numba compiles
     the block loop and writes its cache. ``False`` once the loop is compiled in this process or
     cached on disk. Imports numba (about a second) but compiles and loads nothing.
 
@@ -347,6 +347,6 @@ def compile_pending() -> bool:
     --------
     >>> import low_layer
     >>> if low_layer.compile_pending():  # doctest: +SKIP
-    ...     print("compiling the block loop (about 20-30 s on a first run)...")
+    ...     print("compiling the block loop (about 20-35 s on a first run)...")
     """
     return not cache_ready(run_periods, _argument_examples())

@@ -2,7 +2,7 @@
 
 Every block builds its patient and controllers anew, their state its own; their constants depend on
 inputs that repeat from block to block (the same plant, patient and parameters), so the objects
-that define those inputs (:class:`~low_layer.controllers.Plant`, :class:`~low_layer.patient.joints.PatientArm`)
+that define those inputs (:class:`~low_layer.controllers.base.Plant`, :class:`~low_layer.patient.joints.PatientArm`)
 keep what was computed for them in a :class:`BoundedMemo`. It holds at most ``size`` entries and
 forgets the oldest first, so a long study whose patients change every session does not grow it.
 """
@@ -63,7 +63,7 @@ class BoundedMemo(Generic[_V]):
         return value
 
     def put(self, key: Hashable, value: _V) -> None:
-        """Keep ``value`` for ``key``, forgetting the oldest entries beyond :attr:`size`."""
+        """Keep ``value`` for ``key``, forgetting the oldest entries beyond :class:`size <.BoundedMemo>`."""
         self._items[key] = value
         while len(self._items) > self.size:
             try:

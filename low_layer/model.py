@@ -74,7 +74,9 @@ ASSET_DIR: Final = _asset_dir()
 SCENE_XML: Final = ASSET_DIR / "scene.xml"
 MODEL_XML: Final = ASSET_DIR / "arm_exo.xml"
 
+#: The human arm's hinges in ``arm_exo``.
 HUMAN_JOINTS: Final = ("shoulder", "elbow")
+#: The exoskeleton's joints in ``arm_exo``.
 EXO_JOINTS: Final = ("exo_shoulder", "exo_elbow")
 HUMAN_ACTUATORS: Final = ("human_shoulder", "human_elbow")
 EXO_ACTUATORS: Final = ("exo_shoulder", "exo_elbow")
@@ -169,8 +171,8 @@ def _arm4_spec() -> ArmSpec:
 
 #: The planar arm, :func:`build_model`'s and :func:`load_model`'s default.
 DEFAULT_ARM: Final = "arm_exo"
-#: Every arm by name (read-only; :func:`low_layer.physics.register_arm` adds one).
 _ARMS: dict[str, ArmSpec] = {}
+#: Every arm by name (read-only; :func:`low_layer.physics.register_arm` adds one).
 ARMS: Final = MappingProxyType(_ARMS)
 _ARMS.update(
     {

@@ -12,7 +12,7 @@ each movement, as in :func:`~low_layer.probe.run_probe`); fatigue carries from b
 internal rotation, elbow flexion), rad.
 
 The postures (:func:`item_postures`) are the FM-UE items' (Fugl-Meyer et al. 1975; Gladstone et al.
-2002), kept :data:`TARGET_MARGIN` inside the exo's ranges (``ArmExo(...).exo_range``: flexion -40..120
+2002), kept :data:`~low_layer.ik.TARGET_MARGIN` inside the exo's ranges (``ArmExo(...).exo_range``: flexion -40..120
 deg, abduction -30..80, rotation -60..60, elbow 0..120; the supervisor stops a block 0.02 rad before a
 stop). "Elbow at 0 deg" is :data:`ELBOW_STRAIGHT` (10 deg, :data:`low_layer.probe.HOLD_POSE`'s: off
 the elbow's 0 stop):
@@ -42,11 +42,11 @@ Then NIHSS item 5 as in :func:`~low_layer.probe.run_probe`: the exo places the a
 flexion, elbow straight (:data:`HOLD_POSE`), and lets go for a 10 s hold; the score reads the upper
 arm's elevation over the last second. Last, the work area of Sukal et al. (2007) at loads 0 and 1
 (:func:`~low_layer.work_area_test.run_work_area_test`, with its own fresh patient: it does not carry
-the probe's fatigue): their ratio is :attr:`Probe3D.work_area_ratio`.
+the probe's fatigue): their ratio is :class:`Probe3D.work_area_ratio <low_layer.probe3d.Probe3D>`.
 
 Blocks that end in a safety stop are scored as they are (the block runs to its end, the exo
-transparent; :attr:`Probe3D.statuses` lists them); a block that diverges (a placement or a movement)
-is a simulation failure, not patient behaviour: the probe stops there with :class:`Probe3DError`
+transparent; :class:`Probe3D.statuses <low_layer.probe3d.Probe3D>` lists them); a block that diverges (a placement or a
+movement) is a simulation failure, not patient behaviour: the probe stops there with :class:`Probe3DError`
 naming the block, the patient, the seed, when and why.
 
 ``python -m low_layer.probe3d`` prints the item scores, the item total and the continuous proxy of the
@@ -117,8 +117,9 @@ SIDE: Final = (0.0, 0.0, 0.0, ELBOW_STRAIGHT)
 #: Exo placement from :data:`SIDE` to a movement's start: a reach (s, as the planar probe's positioning)
 #: and a hold before the exo lets go (s).
 PLACE_REACH_TIME, PLACE_TIME = 2.0, 1.0
-#: Part D: knee-face-knee cycles (FM-UE: five), and each movement's reach and hold, s (assumption: a fast pace).
+#: Part D: knee-face-knee cycles (FM-UE: five).
 D_REPETITIONS: Final = 5
+#: Part D: each movement's reach and hold, s (assumption: a fast pace).
 D_REACH_TIME, D_HOLD_TIME = 0.6, 0.9
 #: The ipsilateral knee of the seated patient from the shoulder, fractions of body height (forward, medial +y,
 #: up); assumption (seated: knee about a fifth of the height ahead of the shoulder, 0.3 below it).
@@ -191,7 +192,7 @@ def _exo_range(height: float, mass: float) -> NDArray[np.float64]:
 
 
 def item_postures(exo_range: NDArray[np.float64]) -> MappingProxyType[str, tuple[tuple[float, ...], tuple[float, ...]]]:
-    """Each movement's ``(start, target)`` posture (module table), :data:`TARGET_MARGIN` inside ``exo_range``.
+    """Each movement's ``(start, target)`` posture (module table), :data:`~.TARGET_MARGIN` inside ``exo_range``.
 
     Parameters
     ----------

@@ -50,9 +50,11 @@ POSE_DT: Final = 0.020
 #: Longest block accepted, s.
 MAX_DURATION: Final = 3600.0
 
-#: Control periods per patient update, per pose sample, per check of MuJoCo's warnings.
+#: Control periods per patient update.
 PATIENT_EVERY: Final = round(PATIENT_DT / CONTROL_DT)
+#: Control periods per pose sample.
 POSE_EVERY: Final = round(POSE_DT / CONTROL_DT)
+#: Control periods per check of MuJoCo's warnings.
 WARN_EVERY: Final = 20
 
 

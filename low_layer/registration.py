@@ -1,4 +1,4 @@
-"""The Gymnasium registration of the low layer's env: its id and :func:`register_env`, with nothing heavy.
+"""The Gymnasium registration of the low layer's env: its id and :func:`~.register_env`, with nothing heavy.
 
 Importing :mod:`low_layer` registers ``camdp/ArmExo-v0`` through this module, which imports
 Gymnasium's registry only: the env's module (and with it MuJoCo) loads when ``gymnasium.make``

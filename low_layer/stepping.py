@@ -5,10 +5,10 @@ fallback and the supervisor from the carried-over state, and plans the reference
 (:class:`BlockSetup`). :func:`simulate` runs any number of set-up blocks together through the
 compiled loop (:func:`low_layer.loop.run_periods`; every block keeps its own ``MjData``), reads
 MuJoCo's warning counters every :data:`~low_layer.rates.WARN_EVERY` control periods, describes safety
-stops (:meth:`~low_layer.controllers.Supervisor.violation`) and divergences
+stops (:meth:`~low_layer.controllers.safety.Supervisor.violation`) and divergences
 (:func:`~low_layer.arm.divergence`), and assembles each block's trace, metrics and final state.
 :func:`~low_layer.block.run_block` is :func:`simulate` of one block and
-:func:`~low_layer.batch.run_blocks` of many: a block's result does not depend on what it is run with.
+:func:`~low_layer.batch.runner.run_blocks` of many: a block's result does not depend on what it is run with.
 """
 
 from __future__ import annotations
@@ -221,8 +221,8 @@ def _index(setups: Sequence[BlockSetup]) -> NDArray[np.intp]:
 def simulate(setups: Sequence[BlockSetup]) -> list[BlockResult]:
     """Run set-up blocks together; the result of each, in order (each as if run alone, bit for bit).
 
-    The setups are spent: their arms' ``MjData`` go back to their physics (:meth:`BlockPhysics.recycle`)
-    for later blocks.
+    The setups are spent: their arms' ``MjData`` go back to their physics
+    (:meth:`BlockPhysics.recycle <low_layer.physics.BlockPhysics.recycle>`) for later blocks.
     """
     if not setups:
         return []

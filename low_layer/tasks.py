@@ -45,7 +45,7 @@ rad), where the stop's constraint force would mix with the patient's and the con
 the ``hand`` site reaches the mouth only with about 140 deg of elbow flexion; the exo's elbow stops at
 120 deg (ARMin III, as assumed in ``assets/arm4/README.md``). :func:`hand_to_mouth_exercise`
 therefore solves on the human ranges (``limits="human"``, its only default that differs) and
-``limits="exo"`` raises :class:`UnreachableTargetError`; the exercise's ``ranges`` say which
+``limits="exo"`` raises :class:`~low_layer.ik.UnreachableTargetError`; the exercise's ``ranges`` say which
 limits it was built for. Healthy people need 130 deg or less, because the wrist and the forearm's
 rotation bring the hand to the face (Morrey et al. 1981, J Bone Joint Surg Am 63:872: activities of
 daily living within 30-130 deg of elbow flexion).
@@ -247,7 +247,7 @@ def hand_to_mouth_exercise(
 
     The target is :func:`mouth_target`. The default ``limits="human"`` differs from the reaches':
     this arm has no wrist, so the hand site needs about 140 deg of elbow flexion at the mouth, past
-    the exo's 120 deg stop; ``limits="exo"`` raises :class:`UnreachableTargetError` on this exo (see
+    the exo's 120 deg stop; ``limits="exo"`` raises :class:`~low_layer.ik.UnreachableTargetError` on this exo (see
     the module notes). Other parameters and the return as :func:`reach_exercise`; name ``hand_to_mouth``.
     """
     model = _body(height, mass)

@@ -16,7 +16,7 @@ The protocol, as far as it is the paper's and where it is ours:
   120 deg flexion stops leave no reach at or above shoulder height to the side); the paper's
   participants traced the boundary of the area they could reach; ours aim beyond it, so the
   elbow's extension decides how far out the hand gets. Ours, an assumption;
-- the support: :class:`~low_layer.controllers.AssistAsNeeded` with the per-joint weight support
+- the support: :class:`~low_layer.controllers.assist_as_needed.AssistAsNeeded` with the per-joint weight support
   fixed at ``1 - load`` (no learning, no forgetting, no guidance): the exo carries that share of
   the arm's gravity torque the plant estimates, the ACT3D's admittance-controlled table in effect (a
   weak viscous guidance, omega_n 2 rad/s, is left: the design check refuses a marginal loop);

@@ -5,8 +5,8 @@
 
 Method (seeded, so the files are reproducible): for every patient preset (mild, moderate, severe)
 run ``--episodes`` (6) episodes of ``--blocks`` (12) blocks of ``--block-duration`` (20) s with uniformly random
-(strategy, controller) pairs (:class:`sims.episode.loop.RandomSchedule`), pool the transitions, and
-estimate the spec with :func:`high_layer.estimation.estimator.estimate_camdp`, the project's one
+(strategy, controller) pairs (:class:`sims.episode.loop.RandomSchedule <sims.schedules.RandomSchedule>`), pool the
+transitions, and estimate the spec with :func:`high_layer.estimation.estimator.estimate_camdp`, the project's one
 estimator: each factor from its own counts (Definition 1), with a clinical Dirichlet prior: every
 transition row gets ``--prior-weight`` pseudo-transitions spread as "mostly stay, sometimes move
 one step" (:func:`clinical_prior`), so that pairs the rollouts never tried in a state stay
@@ -74,7 +74,7 @@ def clinical_prior_factors(labels: Labels, prior_weight: float) -> Factors:
 
 
 def build_spec(table: pd.DataFrame, labels: Labels, *, prior_weight: float = 2.0, gamma: float = GAMMA) -> CaMDP:
-    """The CaMDP of pooled transitions with the clinical prior, estimated by :func:`estimate_camdp`.
+    """The CaMDP of pooled transitions with the clinical prior, estimated by :func:`~.estimate_camdp`.
 
     Parameters
     ----------

@@ -118,7 +118,7 @@ class RehabParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Start an episode: a fresh patient, in the abstraction's start state (see :meth:`EpisodeStepper.reset`).
+        """Start an episode: a fresh patient, in the abstraction's start state (see :meth:`.EpisodeStepper.reset`).
 
         With ``seed`` the episode's randomness is ``SeedSequence([seed, config.episode])``, exactly
         as :func:`sims.episode.loop.run_episode` with ``config.seed = seed``; without, the last seed

@@ -9,10 +9,14 @@
 - numpydoc loads and compiles its docstring template anew for every docstring (a fresh Jinja
   environment each time: a fifth of the build); it is loaded once per builder here, through the
   replacement ``numpydoc.numpydoc.setup`` takes for ``get_doc_object``.
+- A module-level function wrapped by an object that is not itself a function (``low_layer.jit``'s
+  compiled functions, ``functools.update_wrapper`` over the formula) is documented as the function
+  it wraps; autodoc would otherwise skip it, and every reference to it would be left unresolved.
 """
 
 from __future__ import annotations
 
+import inspect
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -107,9 +111,62 @@ def get_doc_object(obj: Any, what: Any = None, doc: Any = None, config: Any = No
     )
 
 
+def _wrapped_function(member: Any) -> bool:
+    """Whether ``member`` is a callable object standing for the function it wraps (``__wrapped__``)."""
+    return (
+        callable(member) and not inspect.isroutine(member) and inspect.isfunction(getattr(member, "__wrapped__", None))
+    )
+
+
+def _document_wrapped_functions() -> bool:
+    """Make autodoc and autosummary take a module's wrapped functions for functions (Sphinx 9 internals).
+
+    False where this Sphinx has not the internals (the wrapped functions are then left out, as autodoc
+    does, and :func:`_ignore_wrapped_references` keeps the nitpicky build passing without their links).
+    """
+    try:
+        from sphinx.ext import autosummary
+        from sphinx.ext.autodoc._dynamic import _member_finder
+
+        best = _member_finder._best_object_type_for_member
+    except (ImportError, AttributeError):
+        return False
+    if getattr(best, "_camdp_wrapped", False):
+        return True
+
+    def best_object_type(member: Any, member_name: str, is_attr: bool, **kwargs: Any) -> Any:
+        if kwargs.get("parent_obj_type") == "module" and _wrapped_function(member):
+            return "function"
+        return best(member, member_name, is_attr, **kwargs)
+
+    best_object_type._camdp_wrapped = True  # type: ignore[attr-defined]
+    _member_finder._best_object_type_for_member = best_object_type
+    if hasattr(autosummary, "_best_object_type_for_member"):
+        autosummary._best_object_type_for_member = best_object_type
+    return True
+
+
+def _ignore_wrapped_references(app: Any, config: Any) -> None:
+    """Without the hook: the references to the packages' wrapped functions are not nitpicked (no page to link)."""
+    import importlib
+    import pkgutil
+
+    names = set()
+    for package in ("low_layer", "high_layer", "sims"):
+        root = importlib.import_module(package)
+        for info in pkgutil.walk_packages(root.__path__, f"{package}."):
+            module = importlib.import_module(info.name)
+            names |= {k for k, v in vars(module).items() if _wrapped_function(v) and v.__module__ == info.name}
+    if names:  # the references name them in full, relatively or bare
+        pattern = rf"(?:[\w.~]*\.)?(?:{'|'.join(sorted(map(re.escape, names)))})"
+        config.nitpick_ignore_regex = [*config.nitpick_ignore_regex, ("py:func", pattern)]
+
+
 def setup(app: Any) -> dict[str, Any]:
     """Sphinx extension entry point."""
     app.setup_extension("numpydoc")
+    if not _document_wrapped_functions():
+        app.connect("config-inited", _ignore_wrapped_references)
     _numpydoc.get_doc_object = get_doc_object  # what numpydoc's setup(app, get_doc_object_=...) installs
     for listener in list(app.events.listeners["autodoc-process-signature"]):
         if getattr(listener.handler, "__module__", "").startswith("numpydoc"):

@@ -1,6 +1,7 @@
 """Estimating a CaMDP from transition tables.
 
-- :mod:`~high_layer.estimation.estimator`: counts, Dirichlet posterior, :func:`estimate_camdp`;
+- :mod:`~high_layer.estimation.estimator`: counts, Dirichlet posterior,
+  :func:`~high_layer.estimation.estimator.estimate_camdp`;
 - :mod:`~high_layer.estimation.study`: factored versus joint estimators on sampled data;
 - :mod:`~high_layer.estimation.factorization`: does the data fit Definition 1's factorization?
 - :mod:`~high_layer.estimation.independence`: targeted tests of Definition 1, one per factor and

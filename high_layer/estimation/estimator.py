@@ -24,12 +24,14 @@ Prior and unvisited entries
   is the posterior mean ``(n[s'] + c[s']) / (n + sum c)``, so an unvisited ``(s, a)`` row is the
   prior's mean (uniform for the symmetric prior). With no prior mass at all (``alpha = 0``, no
   ``prior``) the estimate is the maximum-likelihood ``n[s'] / n``, and an unvisited row (no MLE
-  exists) is set to uniform. Unvisited rows are flagged in :attr:`FactoredEstimate.unvisited`.
+  exists) is set to uniform. Unvisited rows are flagged in
+  :class:`FactoredEstimate.unvisited <high_layer.estimation.estimator.FactoredEstimate>`.
 * Credible intervals are the equal-tailed intervals of the Beta marginals of the Dirichlet posterior,
   ``p[s'] ~ Beta(n[s'] + c[s'], n - n[s'] + sum c - c[s'])``. A cell with ``c[s'] = 0`` has an
   improper posterior when unobserved, so the *intervals only* use Jeffreys' 0.5 there
-  (:attr:`FactoredEstimate.interval_prior` is 0.5 when ``alpha = 0``); a factor with one state has
-  the exact interval ``[1, 1]``. :attr:`FactoredEstimate.prior` keeps the full parameters ``c``
+  (:class:`FactoredEstimate.interval_prior <high_layer.estimation.estimator.FactoredEstimate>` is 0.5 when
+  ``alpha = 0``); a factor with one state has the exact interval ``[1, 1]``.
+  :class:`FactoredEstimate.prior <high_layer.estimation.estimator.FactoredEstimate>` keeps the full parameters ``c``
   (the posterior is ``Dirichlet(counts + prior)``, :mod:`high_layer.estimation.posterior`).
 * Rewards: an unvisited ``(s, a, s')`` gets the mean observed reward of its ``(s, a)`` row if that
   row was visited, else the factor's global mean reward, else 0 (no data at all). The mean is a
@@ -210,7 +212,8 @@ class FactoredEstimate:
     Attributes
     ----------
     model : CaMDP
-        Posterior-mean transitions and mean rewards; save it with :func:`high_layer.save_camdp`.
+        Posterior-mean transitions and mean rewards; save it with
+        :func:`high_layer.save_camdp <high_layer.spec.save_camdp>`.
     counts : TransitionCounts
     lower, upper : Factors
         Equal-tailed credible bounds for every probability, shapes of ``P0, Ps, P1``.

@@ -2,8 +2,9 @@
 
 A :class:`~high_layer.estimation.estimator.FactoredEstimate` is a posterior mean; each transition
 row ``(s, a)`` of each factor has the posterior ``Dirichlet(counts + prior)``
-(:attr:`FactoredEstimate.prior`). :func:`posterior_policy_analysis` draws ``K`` models from it
-(every row independently, by normalized Gamma variates), and for every draw, batched over draws:
+(:class:`FactoredEstimate.prior <high_layer.estimation.estimator.FactoredEstimate>`). :func:`posterior_policy_analysis`
+draws ``K`` models from it (every row independently, by normalized Gamma variates), and for every draw, batched over
+draws:
 
 * evaluates the given decentralized policy ``(pi0, pi1)`` exactly (stacked dense solves): the
   posterior distribution of its value, per joint state and under the initial distribution;
@@ -17,7 +18,8 @@ row ``(s, a)`` of each factor has the posterior ``Dirichlet(counts + prior)``
 
 Rewards are the estimate's (mean observed component rewards); only the transitions are sampled.
 Rows that have neither visits nor prior mass (``alpha = 0`` and unvisited) have no posterior; they
-are drawn from the flat ``Dirichlet(1, ..., 1)`` and counted in :attr:`PosteriorPolicyAnalysis.improper_rows`.
+are drawn from the flat ``Dirichlet(1, ..., 1)`` and counted in
+:class:`PosteriorPolicyAnalysis.improper_rows <high_layer.estimation.posterior.PosteriorPolicyAnalysis>`.
 
 The joint matrices are dense (``K x |A0||A1| x N x N`` floats per chunk of draws), so the model may
 have at most :data:`high_layer.limits.AUTO_DENSE_MAX_STATES` joint states; the default

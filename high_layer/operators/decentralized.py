@@ -259,8 +259,8 @@ def observation_scores(
 
     ``score0[a0, s0, ss] = sum_{s1} Q[a0, pi1[s1, ss], s0, ss, s1]`` (Agent1 held at ``pi1``) and
     ``score1[a1, s1, ss] = sum_{s0} Q[pi0[s0, ss], a1, s0, ss, s1]``, with ``Q`` as in
-    :func:`q_values`, but without forming ``Q``: the sum over the unobserved factor is pushed
-    inside the products (``sum_{s1: pi1[s1, ss] = a1} P1[a1, s1, :]`` is one row per ``(a1, ss)``),
+    :func:`~high_layer.operators.centralized.q_values`, but without forming ``Q``: the sum over the unobserved factor is
+    pushed inside the products (``sum_{s1: pi1[s1, ss] = a1} P1[a1, s1, :]`` is one row per ``(a1, ss)``),
     so the cost is ``N |Ss| (|A0| + |A1|)`` multiply-adds and ``O((|A0| + |A1|) N)`` memory.
 
     Parameters

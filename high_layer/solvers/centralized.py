@@ -63,7 +63,7 @@ class CentralizedResult:
         Bound on ``max |V - V_pi|`` from the last evaluation's residual (policy iteration) or on
         ``max |V - V*|`` from the last sweep's change (value iteration).
     matvecs : int
-        Products with the joint transitions (one :func:`q_values` counts as one).
+        Products with the joint transitions (one :func:`~high_layer.operators.centralized.q_values` counts as one).
     """
 
     a0: NDArray[np.intp]
@@ -153,8 +153,8 @@ def centralized_policy_iteration(
 ) -> CentralizedResult:
     """Howard's policy iteration for the centralized optimum, on the structured operators.
 
-    Each step evaluates the current joint policy by :func:`evaluate_joint_policy` (warm-started
-    from the previous value) and switches each state to its greedy joint action, but only where
+    Each step evaluates the current joint policy by :func:`~high_layer.solvers.krylov.evaluate_joint_policy`
+    (warm-started from the previous value) and switches each state to its greedy joint action, but only where
     the gain exceeds twice ``gamma`` times the evaluation's error bound, so rounding cannot make it
     cycle.
 

@@ -12,8 +12,8 @@ applies its rule. The run ends
 * ``"max_iter"``: neither within ``max_iter`` steps.
 
 The dynamics are deterministic given (joint policy, rule memories, schedule phase), so a repeat of
-that key is a proof of a cycle (keys are kept as 256-bit digests, see :func:`_digest`); keying on
-the memories as well (the PI-alike window) means a policy that merely revisits an earlier one is
+that key is a proof of a cycle (keys are kept as 256-bit digests, see ``_digest``);
+keying on the memories as well (the PI-alike window) means a policy that merely revisits an earlier one is
 never mislabeled. The values of recently visited
 joint policies are reused on a revisit, so the scores (and memories) of a revisit are bit for bit
 those of the first visit on the structured (iterative) path too.
@@ -193,7 +193,7 @@ def coadapt(
     aggregate : {"sum", "mean"}
         Score aggregation of :func:`high_layer.solvers.improvement.agent_scores`.
     init_dist : array_like, shape (S0, Ss, S1) or (N,), optional
-        Weights of :attr:`CoadaptResult.objective` (uniform by default).
+        Weights of :class:`CoadaptResult.objective <high_layer.solvers.coadapt.CoadaptResult>` (uniform by default).
 
     Returns
     -------

@@ -11,7 +11,8 @@ Tolerance
 ``||r_pi - (I - gamma P_pi) V||_2 <= tol ||r_pi||_2``, recomputed from scratch after the solver
 stops (a solver's own recursively updated residual can drift, so it is not trusted). Because
 ``||(I - gamma P_pi)^-1||_inf = 1 / (1 - gamma)`` for a stochastic ``P_pi``, the error of every
-entry is then at most ``max|residual| / (1 - gamma)``, reported as :attr:`KrylovInfo.error_bound`.
+entry is then at most ``max|residual| / (1 - gamma)``, reported as
+:class:`KrylovInfo.error_bound <high_layer.solvers.krylov.KrylovInfo>`.
 
 Method
 ------

@@ -1,7 +1,7 @@
 """The transitions table: one row per block, the interchange format between simulator and estimator.
 
-Columns (:data:`TRANSITION_COLUMNS`): ``episode, block`` (identifiers), ``s0, ss, s1`` (abstract
-state at the start of the block), ``a0, a1`` (the patient's and the robot's action), ``s0_next,
+Columns (:data:`~high_layer.transitions.schema.TRANSITION_COLUMNS`): ``episode, block`` (identifiers), ``s0, ss, s1``
+(abstract state at the start of the block), ``a0, a1`` (the patient's and the robot's action), ``s0_next,
 ss_next, s1_next`` (abstract state at its end) and ``r0, rs, r1`` (reward components). Indices are
 int64, rewards float64 and finite.
 
@@ -97,18 +97,18 @@ def load_transitions(
         whose ``loaded`` holds the table of the others. ``"skip"``: return the table of the files that
         loaded; the failures are in ``table.attrs["load_errors"]``.
     read_file : callable
-        The reader of one file (default :func:`read_transitions_file`).
+        The reader of one file (default :func:`~high_layer.transitions.readers.read_transitions_file`).
     on_incomplete : callable, optional
-        Called with each :class:`IncompleteFile` instead of warning (a command line prints its
-        one-line message).
+        Called with each :class:`~high_layer.transitions.readers.IncompleteFile` instead of warning (a command line
+        prints its one-line message).
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`TRANSITION_COLUMNS`, files concatenated in the order given, each sorted by
-        ``(episode, block)``. ``attrs["load_errors"]``: list of ``(path, message)``;
-        ``attrs["incomplete"]``: one :class:`IncompleteFile` per file that lacked its end (each also
-        warned with :class:`IncompleteInputWarning`); ``attrs["salvaged"]``: their paths.
+        Columns :data:`~high_layer.transitions.schema.TRANSITION_COLUMNS`, files concatenated in the order given, each
+        sorted by ``(episode, block)``. ``attrs["load_errors"]``: list of ``(path, message)``;
+        ``attrs["incomplete"]``: one :class:`~high_layer.transitions.readers.IncompleteFile` per file that lacked its
+        end (each also warned with :class:`IncompleteInputWarning`); ``attrs["salvaged"]``: their paths.
 
     Examples
     --------

@@ -174,7 +174,7 @@ def read_transitions_file(
     ----------
     path : path-like
     sizes : (S0, Ss, S1, A0, A1) or CaMDP, optional
-        Range check, as in :func:`validate_transitions`.
+        Range check, as in :func:`~high_layer.transitions.schema.validate_transitions`.
 
     Returns
     -------

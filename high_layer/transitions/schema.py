@@ -55,7 +55,7 @@ __all__ = [
     "validate_transitions",
 ]
 
-#: Names of the entries of :data:`Sizes`, in order.
+#: Names of the entries of :data:`~high_layer.model.Sizes`, in order.
 SIZE_NAMES: Final = ("S0", "Ss", "S1", "A0", "A1")
 
 
@@ -132,7 +132,7 @@ COLUMN_DTYPES: Final[Mapping[str, np.dtype[Any]]] = MappingProxyType(
 INDEX_COLUMNS: Final = tuple(c for c in TRANSITION_COLUMNS if COLUMN_DTYPES[c].kind == "i")
 #: Reward (float64, finite) columns.
 REWARD_COLUMNS: Final = tuple(c for c in TRANSITION_COLUMNS if COLUMN_DTYPES[c].kind == "f")
-#: State and action columns -> position in :data:`Sizes` of the size that bounds them.
+#: State and action columns -> position in :data:`~high_layer.model.Sizes` of the size that bounds them.
 SIZE_OF: Final[Mapping[str, int]] = MappingProxyType(
     {f.name: f.metadata["size"] for f in _FIELDS if "size" in f.metadata}
 )

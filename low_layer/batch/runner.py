@@ -1,4 +1,4 @@
-"""Many blocks stepped together: :func:`run_blocks` gives what :func:`~low_layer.block.run_block` gives for each.
+"""Many blocks stepped together: :func:`~.run_blocks` gives what :func:`~.block.run_block` gives for each.
 
 MuJoCo steps one ``MjData`` at a time, and the block loop feeds back into the physics every
 control period (5 ms), so each block keeps its own ``MjData`` (and model, for its body). The batch

@@ -1,8 +1,8 @@
 """Assistance controllers of the exoskeleton: one module per controller, a common interface, gain design.
 
 ====================  =============================================================================
-``base``              :class:`Observation` (what the exo measures), :class:`Plant` (what it knows),
-                      :class:`Controller` (``torque(obs) -> tau``), :class:`ControllerState`
+``base``              :class:`~.base.Observation` (what the exo measures), :class:`~.base.Plant` (what it knows),
+                      :class:`~.base.Controller` (``torque(obs) -> tau``), :class:`~.base.ControllerState`
 ``compensation``      the exo's self-compensation and a planar chain's gravity (compiled formulas)
 ``design``            python-control gain design and sampled closed-loop stability checks
 ``transparent``       the exo compensates its own gravity/friction/inertia; interaction ~ 0
@@ -58,8 +58,8 @@ __all__ = [
     "resolve_controller",
 ]
 
-#: Controller classes by registry name, alphabetical (read-only).
 _CLASSES: Final[tuple[type[Controller], ...]] = (AssistAsNeeded, PassiveTracking, Resistive, Transparent)
+#: Controller classes by registry name, alphabetical (read-only).
 CONTROLLERS: Final[MappingProxyType[str, type[Controller]]] = MappingProxyType(
     {c.name: c for c in sorted(_CLASSES, key=lambda c: c.name)}
 )

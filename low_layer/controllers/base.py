@@ -212,10 +212,10 @@ class Plant:
     ----------
     exo : RigidModel or None
         The planar exo's own links, armature and frictions (identified by its maker); None on an arm
-        of another shape (its :attr:`exo_chain` holds them).
+        of another shape (its :class:`exo_chain <low_layer.controllers.base.Plant>` holds them).
     arm : RigidModel or None
         The planar human arm estimated from the patient's height and mass (Winter's tables); None on
-        an arm of another shape (:attr:`arm_chain`).
+        an arm of another shape (:class:`arm_chain <low_layer.controllers.base.Plant>`).
     torque_limit : tuple of float, length n
         Motor torque limits, N m.
     joint_range : tuple of (float, float), length n
@@ -271,7 +271,7 @@ class Plant:
         return len(self.torque_limit)
 
     def per_joint(self, pair: tuple[float, ...], name: str = "values") -> tuple[float, ...]:
-        """:func:`spread` of ``pair`` over this plant's joints (:attr:`joint_groups`); ``name``: the
+        """:func:`spread` of ``pair`` over this plant's joints (:class:`joint_groups <.Plant>`); ``name``: the
         parameter it came from, for the message (e.g. ``"ResistiveParams.damping"``).
         """  # noqa: D205
         return spread(pair, self.joint_groups, name, self.joint_names)
@@ -406,10 +406,10 @@ class Controller(ABC):
     #: The controller's number in the compiled dispatch (:mod:`low_layer.controllers.kinds`).
     kind: ClassVar[int]
     #: The fields of the controller's constants (:mod:`low_layer.layout`), starting with
-    #: :data:`COMPENSATION` for a controller that compensates the exo.
+    #: :data:`~low_layer.controllers.compensation.COMPENSATION` for a controller that compensates the exo.
     layout: ClassVar[Layout]
     #: Constants of the controller's compiled kernel: scalars and per joint (set by ``_check_design``
-    #: through :meth:`_set_constants`; not to be changed).
+    #: through ``_set_constants``; not to be changed).
     constants: NDArray[np.float64]
     joint_constants: NDArray[np.float64]
 
@@ -475,7 +475,8 @@ class Controller(ABC):
 
         Each controller's module has the formula as a compiled kernel
         ``kernel(c, cj, s, sj, obs, work)`` that writes the command to ``work[0]``
-        (:data:`low_layer.controllers.kinds.KERNEL_ARGS`); ``torque`` calls it on :meth:`arrays`.
+        (:data:`low_layer.controllers.kinds.KERNEL_ARGS`); ``torque`` calls it on
+        :meth:`~low_layer.controllers.base.Controller.arrays`.
         """
 
     @property

@@ -21,7 +21,7 @@ one joint in plain floats (:func:`~.paresis.paretic`, :func:`~.paresis.target_lo
 :func:`~.kernel.patient_step` composes them on the patient's float64 arrays, and both
 :meth:`Patient.step` and the compiled block loop run it. A new effect is a module with its formula
 and one line in :func:`~.kernel.patient_step` (its constants: a name in :data:`~.kernel.CONSTANTS` and an
-entry in :meth:`Patient.__init__`).
+entry in :class:`Patient.__init__ <low_layer.patient.generator.Patient>`).
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def _index(kinds: tuple[str, ...], kind: str) -> float:
 def resolve_patient(
     value: object, *, argument: str = "patient", error: type[ValueError] = PatientError
 ) -> PatientParams:
-    """A :class:`PatientParams` from itself or a preset name of :data:`PATIENTS`.
+    """A :class:`~.PatientParams` from itself or a preset name of :data:`~.PATIENTS`.
 
     Raises ``error`` (a ``ValueError`` subclass) naming ``argument`` on an unknown name or a wrong type.
     """
@@ -187,7 +187,10 @@ def resolve_patient(
 
 
 def resolve_strategy(value: object, *, argument: str = "strategy", error: type[ValueError] = PatientError) -> Strategy:
-    """A :class:`Strategy` from itself or a name of :data:`STRATEGIES` (errors as :func:`resolve_patient`)."""
+    """A :class:`~.Strategy` from itself or a name of :data:`~.strategies.STRATEGIES`.
+
+    Errors as :func:`resolve_patient`.
+    """
     if isinstance(value, str):
         if value not in STRATEGIES:
             raise error(f"{argument}: unknown strategy {value!r}; known: {sorted(STRATEGIES)}")
@@ -203,9 +206,9 @@ class Patient:
     Parameters
     ----------
     params : PatientParams or str
-        The patient, or a preset name from :data:`~low_layer.patient.PATIENTS`.
+        The patient, or a preset name from :data:`~low_layer.patient.params.PATIENTS`.
     strategy : Strategy or str
-        How they engage this block, or a name from :data:`~low_layer.patient.STRATEGIES`.
+        How they engage this block, or a name from :data:`~low_layer.patient.strategies.STRATEGIES`.
     dt : float
         Step between ``torque`` calls, s, in (0, 0.05].
     rng : numpy.random.Generator
@@ -316,7 +319,8 @@ class Patient:
         q, dq : array_like, shape (2,)
             Human joint angles (rad) and velocities (rad/s), ``(shoulder, elbow)``.
         q_ref, dq_ref, ddq_ref : array_like, shape (2,)
-            Exercise reference at ``t`` (see :meth:`low_layer.exercise.Exercise.reference`).
+            Exercise reference at ``t`` (see
+            :class:`low_layer.exercise.Exercise.reference <low_layer.exercise.Exercise>`).
 
         Returns
         -------

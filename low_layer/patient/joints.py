@@ -1,10 +1,10 @@
-"""The patient's joints on an arm of any shape: which anatomical motion each joint is (:data:`JOINT_KINDS`).
+"""The patient's joints on an arm of any shape: which anatomical motion each joint is (:data:`~.JOINT_KINDS`).
 
-:class:`~low_layer.patient.PatientParams` describes a patient by ``(shoulder, elbow)`` pairs, the
+:class:`~low_layer.patient.params.PatientParams` describes a patient by ``(shoulder, elbow)`` pairs, the
 joints the clinical scales and the cited studies measure. An arm of other joints (``arm4``: shoulder
 flexion, abduction and rotation, elbow flexion) says what each of its joints is
-(:attr:`low_layer.model.ArmSpec.joint_kinds`); :func:`per_joint` then gives every joint its group's
-value, and the kind gives the spastic muscle group's stretch direction and the hypertonic spring's
+(:class:`low_layer.model.ArmSpec.joint_kinds <low_layer.model.ArmSpec>`); :func:`per_joint` then gives every joint its
+group's value, and the kind gives the spastic muscle group's stretch direction and the hypertonic spring's
 resting angle.
 
 The planar arm's two kinds keep the values of :mod:`.spasticity` (bit for bit). For the shoulder's
@@ -77,7 +77,7 @@ PLANAR: Final = ("shoulder_flexion", "elbow_flexion")
 
 
 def joint_kinds(names: Sequence[str]) -> tuple[JointKind, ...]:
-    """The :class:`JointKind` of each name (raises :class:`PatientError` naming an unknown one)."""
+    """The :class:`JointKind` of each name (raises :class:`~.PatientError` naming an unknown one)."""
     out = []
     for k, name in enumerate(names):
         if name not in JOINT_KINDS:
@@ -106,7 +106,7 @@ class PatientArm:
         the model built for the patient's body: Winter's segments); None for the planar arm, whose
         believed dynamics are the closed form of :mod:`.intention`.
     gain_scale : tuple of float, length n
-        Each joint's intention gains relative to its group's (:class:`~low_layer.patient.PatientParams`
+        Each joint's intention gains relative to its group's (:class:`~low_layer.patient.params.PatientParams`
         ``kp``, ``kd``): the ratio of the joint's believed inertia to that of its group's first joint
         at the arm's design pose, so every joint's believed loop has the natural frequency and damping
         ratio of the planar joint the cited gains were measured at (an assumption for the joints no
@@ -115,7 +115,7 @@ class PatientArm:
         Gravitational acceleration, m/s^2.
     drive_compensation : float
         How far a patient on this arm raises its drive to make up for weakness, in [0, 1]
-        (:mod:`.paresis`), unless its :class:`~low_layer.patient.PatientParams` say otherwise: 0 on
+        (:mod:`.paresis`), unless its :class:`~low_layer.patient.params.PatientParams` say otherwise: 0 on
         the planar arm (its calibration and every seeded planar result rest on the strength-scaled
         command), 1 on any other (weakness as a lower maximum, the paresis module's reasons).
     """

@@ -1,6 +1,6 @@
 """The patient's step as one compiled function: the effect formulas composed, on per-joint float64 arrays.
 
-:func:`patient_step` is what :meth:`~low_layer.patient.Patient.step` runs, and what the compiled
+:func:`patient_step` is what :meth:`~low_layer.patient.generator.Patient.step` runs, and what the compiled
 block loop (:mod:`low_layer.loop`) runs for every block of a batch: one source of the composition,
 each term the formula function of its module (:func:`~.intention.intention_command`,
 :func:`~.paresis.paretic`, :func:`~.paresis.target_load`, :func:`~.spasticity.delay_push`,
@@ -9,7 +9,7 @@ each term the formula function of its module (:func:`~.intention.intention_comma
 :func:`~.slacking.per_repetition_update`). All are compiled (:mod:`low_layer.jit`): compiled once
 per machine, still callable from Python.
 
-A patient of ``n`` joints is five arrays (built by :class:`~low_layer.patient.Patient`), their
+A patient of ``n`` joints is five arrays (built by :class:`~low_layer.patient.generator.Patient`), their
 fields declared once, here, as :class:`~low_layer.layout.Layout` tables that give both the packing
 (:meth:`~low_layer.layout.Layout.pack`) and the positions read below:
 

@@ -113,7 +113,7 @@ class PatientParams:
     drive_compensation : float or None
         How far the patient raises its drive to make up for weakness, in [0, 1] (:mod:`.paresis`):
         0 the healthy command scaled by strength, 1 the whole command up to the paretic maximum;
-        None (default) the arm's own (:attr:`~.joints.PatientArm.drive_compensation`).
+        None (default) the arm's own (:class:`drive_compensation <low_layer.patient.joints.PatientArm>`).
     """
 
     name: str = "custom"

@@ -26,7 +26,7 @@ up to the paretic maximum ``s_j c_j tau_max_j``. People with stroke do recruit m
 arm in submaximal tasks than its share of strength would give (Nguyen et al. 2023, J Neurophysiol
 130:608, bimanual forces), and a mildly impaired arm keeps its work area when it holds its own
 weight (Sukal, Ellis & Dewald 2007), which ``k = 0`` cannot show. ``k`` is the arm's
-(:attr:`~.joints.PatientArm.drive_compensation`: 0 on the planar arm, whose calibration and seeded
+(:class:`drive_compensation <low_layer.patient.joints.PatientArm>`: 0 on the planar arm, whose calibration and seeded
 results rest on ``k = 0``; 1 on any other) unless the patient's parameters set it.
 
 :func:`paretic` and :func:`target_load` are the formulas, for one joint in plain floats, compiled

@@ -1,4 +1,4 @@
-"""What a patient carries from one block to the next (:class:`PatientState`), and the patient's error class."""
+"""What a patient carries from one block to the next (:class:`~.PatientState`), and the patient's error class."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The closed loop: the policy a campaign learned, judged on recovery in a held-out virtual trial.
 
-With ``"trial"`` in :attr:`CampaignConfig.evaluate`, after exploring, estimating and solving, the
-campaign runs a virtual trial (:func:`sims.trial.runner.run_trial`, in ``DIR/trial``) of its learned
+With ``"trial"`` in :class:`CampaignConfig.evaluate <sims.campaign.config.CampaignConfig>`, after exploring, estimating
+and solving, the campaign runs a virtual trial (:func:`sims.trial.runner.run_trial`, in ``DIR/trial``) of its learned
 policy (the solve at ``eta_learned``, written to ``DIR/trial/learned_policy.json`` and named
 :data:`LEARNED` in the trial) against the
 clinician heuristic, always assist-as-needed, always transparent (both with the patient's
@@ -22,9 +22,9 @@ evaluation ``seed + EVAL_SEED_OFFSET``, the trial ``trial_seed + COHORT_SEED_OFF
 slot, tag]``). Two sequences with different first words are different sequences, so the trial's
 patients and noise are disjoint from the campaign's exactly when its root differs from the
 campaign's roots; :func:`check_held_out` also refuses the roots of the shipped clinical estimate's
-exploration (:data:`sims.exploration.EXPLORATION_SEED` and its warm design, ``+ 4``), so that no
-estimate the project ships has seen a trial patient either. The trial's seed is fixed by the config,
-before anything is learned.
+exploration (:data:`sims.exploration.EXPLORATION_SEED <sims.exploration.design.EXPLORATION_SEED>` and its warm design,
+``+ 4``), so that no estimate the project ships has seen a trial patient either. The trial's seed is fixed by the
+config, before anything is learned.
 
 Resume: the trial's courses are results of its own store (``DIR/trial/results``, one atomically
 written file each, digests in ``DIR/trial/manifest.json``); a resumed campaign resumes its trial,

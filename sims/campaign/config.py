@@ -1,4 +1,4 @@
-"""A campaign's configuration, its error type and what it produced (:class:`CampaignResult`)."""
+"""A campaign's configuration, its error type and what it produced (:class:`~sims.campaign.config.CampaignResult`)."""
 
 from __future__ import annotations
 
@@ -19,9 +19,10 @@ from sims.runtime.store import TaskOutcome
 
 __all__ = ["ABSTRACTIONS", "EVALUATIONS", "CampaignConfig", "CampaignError", "CampaignResult"]
 
-#: The abstractions a campaign can learn in (:attr:`CampaignConfig.abstraction`).
+#: The abstractions a campaign can learn in (:class:`CampaignConfig.abstraction <sims.campaign.config.CampaignConfig>`).
 ABSTRACTIONS: Final = ("nihss", "clinical")
-#: How a campaign judges what it learned (:attr:`CampaignConfig.evaluate`), in the order they run.
+#: How a campaign judges what it learned (:class:`CampaignConfig.evaluate <sims.campaign.config.CampaignConfig>`), in
+#: the order they run.
 EVALUATIONS: Final = ("episodes", "trial")
 
 
@@ -72,9 +73,10 @@ class CampaignConfig:
         Extra attempts of a failed episode.
     abstraction : {"clinical", "nihss"}
         How blocks are rated while learning: ``"clinical"`` (the default design of every command,
-        :data:`sims.designs.DEFAULT_DESIGN`), the :class:`sims.clinical.ClinicalAbstraction`
-        (``A0`` = active / supported rest; default spec ``sims/data/clinical_camdp.json``);
-        ``"nihss"``, the NIHSS-like :class:`sims.abstraction.Abstraction` (spec ``rehab_camdp.json``).
+        :data:`sims.designs.DEFAULT_DESIGN <sims.designs.table.DEFAULT_DESIGN>`), the
+        :class:`sims.clinical.ClinicalAbstraction <sims.designs.clinical.ClinicalAbstraction>` (``A0`` = active /
+        supported rest; default spec ``sims/data/clinical_camdp.json``); ``"nihss"``, the NIHSS-like
+        :class:`sims.abstraction.Abstraction` (spec ``rehab_camdp.json``).
     evaluate : tuple of {"episodes", "trial"}
         How the learned policy is judged: ``"episodes"``, back in the simulator on its own reward
         (every eta of the grid against the baselines, :mod:`sims.campaign.evaluate`); ``"trial"``, the

@@ -1,6 +1,6 @@
 """One campaign episode as an executor task: the picklable payload and the worker function.
 
-The virtual cohort (:func:`cohort`, :func:`cohort_patient`) is the runtime's
+The virtual cohort (:func:`~sims.runtime.cohort.cohort`, :func:`~sims.runtime.cohort.cohort_patient`) is the runtime's
 (:mod:`sims.runtime.cohort`), shared with the trial.
 
 :func:`simulate_episode` runs on a worker (process pool or Dask) and returns a JSON-ready dict;

@@ -2,7 +2,7 @@
 
 ``episodes`` episodes with random (or epsilon-greedy) switching of the (strategy, controller) pair,
 over a seeded virtual cohort of patients drawn around the presets
-(:func:`~sims.campaign.episode.cohort_patient`, built on :func:`low_layer.patient.params.sample_cohort`,
+(:func:`~sims.runtime.cohort.cohort_patient`, built on :func:`low_layer.patient.params.sample_cohort`,
 patient ``k`` from ``default_rng([seed, k])``, episode ``k``'s blocks from ``EpisodeSeeds(seed, k)``);
 one recording per episode in ``DIR/recordings``. Every episode is a task of :mod:`sims.runtime.tasks`:
 run on any executor, retried on a transient failure, written atomically to ``DIR/results``, skipped

@@ -32,7 +32,7 @@ __all__ = ["campaign_abstraction", "exploration_schedule", "policy_key", "solve_
 
 
 def campaign_abstraction(config: CampaignConfig) -> str:
-    """The abstraction that rates the campaign's blocks: a design name of :data:`sims.designs.DESIGNS`.
+    """The abstraction that rates the campaign's blocks: a design name of :data:`sims.designs.DESIGNS <.DESIGNS>`.
 
     An :class:`~sims.episode.config.EpisodeConfig` resolves it (its abstraction, block duration and
     supported rest between blocks: none for ``nihss``, 60 s for ``clinical``, the regime its shipped

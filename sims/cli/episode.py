@@ -1,8 +1,8 @@
 """``camdp episode``: a headless CaMDP-driven rehabilitation episode, recorded to ``.rrd``.
 
 With no arguments: 10 blocks of the moderate patient in the default abstraction
-(:data:`sims.designs.DEFAULT_DESIGN`) under its shipped spec and policy, in the session
-design the spec was estimated with, recorded to ``runs/episode.rrd``. ``--abstraction nihss``
+(:data:`sims.designs.DEFAULT_DESIGN <sims.designs.table.DEFAULT_DESIGN>`) under its shipped spec and policy, in the
+session design the spec was estimated with, recorded to ``runs/episode.rrd``. ``--abstraction nihss``
 plays the NIHSS-like spec (``sims/data/rehab_camdp.json``, ``default_policy.json``, 20 s
 blocks, no rests); ``--abstraction clinical`` the clinical one (``clinical_camdp.json``,
 ``clinical_policy.json``; the session's unassisted probe rates the impairment, 10 s blocks, a
@@ -52,9 +52,10 @@ from sims.schedules import FixedSchedule, PolicySchedule, RandomSchedule
 
 __all__ = ["add_arguments", "block_header", "block_line", "default_schedule", "main", "parse_schedule", "run"]
 
-#: ``EpisodeConfig().block_duration``: ``None``, the abstraction's design (:data:`sims.designs.DESIGNS`).
+#: ``EpisodeConfig().block_duration``: ``None``, the abstraction's design
+#: (:data:`sims.designs.DESIGNS <sims.designs.table.DESIGNS>`).
 DEFAULT_BLOCK_DURATION: Final = EpisodeConfig.block_duration
-#: The names of :data:`sims.designs.DESIGNS` and its default.
+#: The names of :data:`sims.designs.DESIGNS <sims.designs.table.DESIGNS>` and its default.
 ABSTRACTIONS: Final = tuple(DESIGNS)
 DEFAULT_ABSTRACTION: Final = DEFAULT_DESIGN
 

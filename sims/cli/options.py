@@ -215,14 +215,14 @@ def check_input_files(paths: Sequence[str | os.PathLike[str]]) -> list[Path]:
 
 
 #: What :func:`say_if_compiling` prints after ``camdp COMMAND:`` (one line on stderr, before the first block).
-COMPILE_NOTICE: Final = "compiling the block loop (once per machine and version, about 20-30 s) ..."
+COMPILE_NOTICE: Final = "compiling the block loop (once per machine and version, about 20-35 s) ..."
 
 
 def say_if_compiling(command: str) -> None:
     """Say on stderr, before the first block, that the block loop is about to be compiled.
 
     The compiled loop is cached on disk (numba); on a new machine, or after the low layer's source
-    changed, the first block compiles it, which takes about 20-30 s on two cores. Without this
+    changed, the first block compiles it, which takes about 20-35 s on two cores. Without this
     line the command would sit silent for that long. Checking costs the import of numba only.
     """
     if low_layer.compile_pending():

@@ -8,8 +8,8 @@
   optimal policy, and the value the decentralized restriction of Definition 1 costs;
 - :mod:`sims.clinical.policy`: clinical policy files as trial policies.
 
-The abstraction it rates in, :class:`ClinicalAbstraction`, is a design (:mod:`sims.designs.clinical`,
-a floor below the episode core, :mod:`sims.layers`); its names are re-exported here.
+The abstraction it rates in, :class:`~sims.designs.clinical.ClinicalAbstraction`, is a design
+(:mod:`sims.designs.clinical`, a floor below the episode core, :mod:`sims.layers`); its names are re-exported here.
 """
 
 from __future__ import annotations

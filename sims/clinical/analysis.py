@@ -5,10 +5,10 @@ with the clinical labels; :func:`analyse` adds what issue 14 asks of the estimat
 factor tests (:func:`high_layer.estimation.independence.factor_tests`, with the hidden preset as a
 candidate parent), the best decentralized policy, the centralized alternative and what the
 decentralized restriction costs (:mod:`sims.clinical.centralized`), and the coverage of the rows the
-policy rests on (:func:`sims.exploration.coverage_report`).
+policy rests on (:func:`sims.exploration.coverage_report <sims.exploration.coverage.coverage_report>`).
 
 Run ``python -m sims.clinical.analysis TABLE.parquet`` to print the analysis of a saved table
-(:func:`sims.exploration.explore`).
+(:func:`sims.exploration.explore <sims.exploration.session.explore>`).
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ PRIOR_ALPHA: Final = 0.1
 
 
 def clinical_labels() -> Labels:
-    """State labels of :class:`ClinicalAbstraction`; actions :data:`STRATEGIES` x :data:`CONTROLLERS`."""
+    """State labels of :class:`~.ClinicalAbstraction`; actions :data:`STRATEGIES` x :data:`CONTROLLERS`."""
     st = ClinicalAbstraction.state_labels()
     return Labels(S0=st["S0"], Ss=st["Ss"], S1=st["S1"], A0=STRATEGIES, A1=CONTROLLERS)
 

@@ -4,9 +4,9 @@ Method (seeded, reproducible; the seeds are disjoint from every trial cohort's):
 
 1. Exploration (:mod:`sims.exploration`), in the trial's regime (10 s blocks, 60 s supported rest
    between blocks, 12 blocks a session): ``--sessions`` (24) sessions per preset with balanced
-   actions (seed :data:`sims.exploration.EXPLORATION_SEED`), plus ``--warm-sessions`` (12) per preset
-   that start tired (6 blocks of unassisted practice first; seed ``EXPLORATION_SEED + 4``), so that
-   the tiring and fatigued states the policy decides in are visited.
+   actions (seed :data:`sims.exploration.EXPLORATION_SEED <sims.exploration.design.EXPLORATION_SEED>`), plus
+   ``--warm-sessions`` (12) per preset that start tired (6 blocks of unassisted practice first; seed
+   ``EXPLORATION_SEED + 4``), so that the tiring and fatigued states the policy decides in are visited.
 2. The factored estimate, :func:`sims.clinical.analysis.estimate_clinical`
    (:func:`high_layer.estimation.estimator.estimate_camdp`, Dirichlet ``alpha = 0.1``, product rule,
    ``gamma = 0.95``), written to ``sims/data/clinical_camdp.json``.

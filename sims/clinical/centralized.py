@@ -77,7 +77,8 @@ def estimate_centralized(table: Any, factored: CaMDP, *, prior_weight: float = 2
     Parameters
     ----------
     table : pandas.DataFrame or mapping
-        Transitions (:data:`high_layer.transitions.load.TRANSITION_COLUMNS`).
+        Transitions
+        (:data:`high_layer.transitions.load.TRANSITION_COLUMNS <high_layer.transitions.schema.TRANSITION_COLUMNS>`).
     factored : CaMDP
         The factored estimate of the same table (sizes, gamma, reward rule and the prior).
     prior_weight : float

@@ -112,7 +112,8 @@ def robust_clinical_policy(
     Parameters
     ----------
     table : pandas.DataFrame
-        An exploration table of the clinical abstraction (:func:`sims.exploration.explore`).
+        An exploration table of the clinical abstraction
+        (:func:`sims.exploration.explore <sims.exploration.session.explore>`).
     draws : int
         Posterior draws the robust policy is solved on (seed ``seed``).
     holdout : int

@@ -1,7 +1,7 @@
 """The named abstractions an episode can rate blocks in, each with its shipped spec, policy and session design.
 
-- ``clinical``: :class:`sims.clinical.ClinicalAbstraction` (participation; impairment x fatigue;
-  assistance; ``A0 = (active, rest)``), spec ``clinical_camdp.json``, policy
+- ``clinical``: :class:`sims.clinical.ClinicalAbstraction <sims.designs.clinical.ClinicalAbstraction>` (participation;
+  impairment x fatigue; assistance; ``A0 = (active, rest)``), spec ``clinical_camdp.json``, policy
   ``clinical_policy.json``; 10 s blocks, a 60 s supported rest between blocks, the impairment rated
   by the session's unassisted probe;
 - ``nihss``: :class:`sims.abstraction.Abstraction` (fatigue; NIHSS-like performance; assistance;
@@ -74,6 +74,7 @@ class EpisodeDesign:
         return DATA / self.policy_file
 
 
+#: The named designs (the module docstring describes each), by name.
 DESIGNS: Final = {
     "clinical": EpisodeDesign(
         "clinical", ClinicalAbstraction, "clinical_camdp.json", "clinical_policy.json", 10.0, 60.0

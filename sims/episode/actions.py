@@ -3,9 +3,10 @@
 A CaMDP whose ``A0`` labels include :data:`REST` (the clinical spec, ``A0 = (active, rest)``) offers
 the patient a supported rest in place of a block: the exo holds the arm where it is and the patient
 relaxes for the block's duration (:func:`low_layer.probe.supported_rest`), rated by the
-abstraction's ``rate_rest`` (:meth:`sims.clinical.ClinicalAbstraction.rate_rest`). Every other
-``A0`` label is a :data:`low_layer.STRATEGIES` name. The episode stepper, the trial's policies and
-the exploration design all ask this module, never compare the string themselves.
+abstraction's ``rate_rest``
+(:meth:`sims.clinical.ClinicalAbstraction.rate_rest <sims.designs.clinical.ClinicalAbstraction.rate_rest>`). Every other
+``A0`` label is a :data:`low_layer.STRATEGIES <low_layer.patient.strategies.STRATEGIES>` name. The episode stepper, the
+trial's policies and the exploration design all ask this module, never compare the string themselves.
 """
 
 from __future__ import annotations

@@ -4,10 +4,11 @@
 policy, reward rule, events, rows); a backend only turns ``(a0, a1)`` in an abstract state into an
 outcome (:class:`BlockRun`):
 
-- :class:`PhysicsBackend`: the MuJoCo low layer (a :class:`low_layer.BlockJob` for
-  :func:`low_layer.run_block` or :func:`low_layer.run_blocks`), its outcome rated by the episode's
-  abstraction; the physical state (fatigue, slacking, controller adaptation, joint positions)
-  carries over from block to block; it also runs the supported rests and the session's probe;
+- :class:`PhysicsBackend`: the MuJoCo low layer (a :class:`low_layer.BlockJob <low_layer.batch.runner.BlockJob>` for
+  :func:`low_layer.run_block <low_layer.block.run_block>` or
+  :func:`low_layer.run_blocks <low_layer.batch.runner.run_blocks>`), its outcome rated by the episode's abstraction; the
+  physical state (fatigue, slacking, controller adaptation, joint positions) carries over from block to block; it also
+  runs the supported rests and the session's probe;
 - :class:`ModelBackend`: samples a CaMDP's own factors (the campaign's ``simulator="model"``: fast,
   with a known truth); next states from ``P0, Ps, P1``, rewards from ``R0, Rs, R1``.
 """
@@ -149,7 +150,7 @@ class PhysicsBackend:
         t_start: float,
         rater: Any,
     ) -> Generator[Any, Any, BlockRun]:
-        """Yield the block's :class:`low_layer.BlockJob`; rate a non-diverged outcome with ``rater``."""
+        """Yield the block's :class:`~.BlockJob`; rate a non-diverged outcome with ``rater``."""
         labels = self.labels
         result = yield BlockJob(
             controller=labels.A1[actions[1]],

@@ -46,8 +46,9 @@ class EpisodeConfig:
     schedule : Schedule
         ``PolicySchedule``, ``RandomSchedule``, ``FixedSchedule`` or ``EpsilonGreedySchedule``.
     abstraction : str or abstraction, optional
-        What rates the blocks: a name of :data:`sims.designs.DESIGNS` (``"clinical"``,
-        ``"nihss"``), an instance (:class:`sims.clinical.ClinicalAbstraction`,
+        What rates the blocks: a name of :data:`sims.designs.DESIGNS <sims.designs.table.DESIGNS>` (``"clinical"``,
+        ``"nihss"``), an instance
+        (:class:`sims.clinical.ClinicalAbstraction <sims.designs.clinical.ClinicalAbstraction>`,
         :class:`sims.abstraction.Abstraction`, with its own thresholds), or ``None``: the design
         whose abstraction has the spec's state shape (the default spec's: ``"clinical"``).
     max_failures : int
@@ -156,12 +157,13 @@ class BlockSummary:
 
 @dataclass(frozen=True, eq=False)
 class EpisodeResult:
-    """The outcome of :func:`run_episode`.
+    """The outcome of :func:`~sims.episode.loop.run_episode`.
 
     Attributes
     ----------
     transitions : pandas.DataFrame
-        One row per non-diverged block, columns :data:`high_layer.transitions.load.TRANSITION_COLUMNS`.
+        One row per non-diverged block, columns
+        :data:`high_layer.transitions.load.TRANSITION_COLUMNS <high_layer.transitions.schema.TRANSITION_COLUMNS>`.
     blocks : list of BlockSummary
     events : list of EpisodeEvent
     ended : {"completed", "too_many_failures"}

@@ -3,10 +3,11 @@
 :func:`run_episode` is a short loop over :class:`sims.episode.stepper.EpisodeStepper` (which owns
 the block step: seeds, divergence policy, abstraction, reward rule, rows and events; see its module
 docstring) with the schedule choosing the actions, and the Rerun recorder and the progress bar as
-observers of each step. Each block runs the low layer (:func:`low_layer.run_block`) with the pair
-the schedule picks for the current abstract state, carries the patient's and controller's state
+observers of each step. Each block runs the low layer (:func:`low_layer.run_block <low_layer.block.run_block>`) with the
+pair the schedule picks for the current abstract state, carries the patient's and controller's state
 (fatigue, slacking, adaptation) into the next block, and appends one row to the transitions table
-(:data:`high_layer.transitions.load.TRANSITION_COLUMNS`), unless the block diverged.
+(:data:`high_layer.transitions.load.TRANSITION_COLUMNS <high_layer.transitions.schema.TRANSITION_COLUMNS>`), unless the
+block diverged.
 
 Randomness: :class:`sims.episode.seeds.EpisodeSeeds`, from ``SeedSequence([seed, episode])``. The
 same config gives the same transitions bit for bit.
@@ -70,7 +71,7 @@ def run_episode(
     config : EpisodeConfig
     spec : CaMDP or path, optional
         The CaMDP whose labels name the actions (``A0`` = patient strategies, ``A1`` = controllers)
-        and whose state shape matches the abstraction; default :func:`default_spec_path`.
+        and whose state shape matches the abstraction; default :func:`~sims.episode.setup.default_spec_path`.
     recording : path, optional
         Write the episode to this ``.rrd`` file while it runs (see :mod:`sims.recording.recorder`).
     progress : bool
@@ -196,14 +197,14 @@ def drive(
     Parameters
     ----------
     stepper : EpisodeStepper
-        Reset (or fresh); stepped until :attr:`EpisodeStepper.done`.
+        Reset (or fresh); stepped until :attr:`EpisodeStepper.done <sims.episode.stepper.EpisodeStepper.done>`.
     choose : callable, optional
         ``choose(stepper) -> (a0, a1)`` before each block (a per-block policy); default the config's
-        schedule (:meth:`EpisodeStepper.scheduled_actions`).
+        schedule (:meth:`EpisodeStepper.scheduled_actions <sims.episode.stepper.EpisodeStepper.scheduled_actions>`).
     patient : callable, optional
         ``patient(stepper) -> PatientParams or None`` before each block (``None``: unchanged).
     observers : iterable of callable
-        Each is called with every :class:`StepOutcome`, in order (the recorder, a progress bar).
+        Each is called with every :class:`~sims.episode.outcome.StepOutcome`, in order (the recorder, a progress bar).
     """
     observers = tuple(observers)
     outcomes: list[StepOutcome] = []

@@ -1,4 +1,4 @@
-"""What one block slot of an episode gives: :class:`StepOutcome`, and :func:`rate_slot`, which makes it.
+"""What one block slot of an episode gives: :class:`~.StepOutcome`, and :func:`~.rate_slot`, which makes it.
 
 :func:`rate_slot` applies the stepper's divergence policy and the reward rule to a backend's
 :class:`~sims.episode.backends.BlockRun`: a diverged slot gives no row and reward 0; a supported
@@ -29,7 +29,7 @@ class StepOutcome:
     ----------
     summary : BlockSummary
         The block: pair, status, abstract state before/after, reward components, features,
-        metrics, episode times (what :attr:`EpisodeResult.blocks` lists).
+        metrics, episode times (what :class:`EpisodeResult.blocks <sims.episode.config.EpisodeResult>` lists).
     row : dict or None
         The transition row (:func:`sims.episode.rows.transition_row`); ``None`` for a diverged
         block and for a supported rest the abstraction cannot rate.
@@ -91,7 +91,7 @@ class StepOutcome:
 
     @property
     def truncated(self) -> bool:
-        """For environments: the episode was cut (it never terminates), the same as :attr:`done`."""
+        """For environments: the episode was cut (it never terminates), the same as :class:`done <.StepOutcome>`."""
         return self.done
 
 

@@ -2,8 +2,8 @@
 
 ``SeedSequence([seed, episode])`` spawns four children. The first seeds the schedule's generator
 (the exploration draws of :mod:`sims.schedules`); the second gives block slot ``b`` the seed
-``generate_state(b + 1)[b]`` (a 32-bit word), which :func:`low_layer.run_block` (or the model
-backend's generator) uses, and which a supported rest in that slot uses instead; the third gives
+``generate_state(b + 1)[b]`` (a 32-bit word), which :func:`low_layer.run_block <low_layer.block.run_block>` (or the
+model backend's generator) uses, and which a supported rest in that slot uses instead; the third gives
 the supported rest before slot ``b`` its seed the same way; the fourth seeds the session-start
 probe. Every block slot has its own seed, diverged blocks included: no seed is ever reused by a
 retry. (Spawning four children instead of two leaves the first two, and so every block seed, as

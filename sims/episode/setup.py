@@ -43,7 +43,7 @@ _FALLBACK: Final = "nihss"
 
 
 def default_spec_path() -> Path:
-    """The shipped spec of the default design (:data:`sims.designs.DEFAULT_DESIGN`)."""
+    """The shipped spec of the default design (:data:`sims.designs.DEFAULT_DESIGN <.DEFAULT_DESIGN>`)."""
     return DESIGNS[DEFAULT_DESIGN].spec_path
 
 
@@ -101,7 +101,7 @@ def resolve_setting(config: EpisodeConfig, shape: tuple[int, int, int]) -> Setti
     """The abstraction, design and session times of ``config`` for a spec of state ``shape``.
 
     ``config.abstraction``: a name (its design), an instance (its class's design), or ``None``: the
-    design whose abstraction rates into ``shape``, else :data:`_FALLBACK`. Unset block duration
+    design whose abstraction rates into ``shape``, else ``_FALLBACK``. Unset block duration
     and rest come from the design.
     """
     value = config.abstraction

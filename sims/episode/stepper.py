@@ -2,15 +2,15 @@
 
 :func:`sims.episode.loop.run_episode` (a loop with the recorder and the progress bar as observers),
 :class:`sims.parallel_env.RehabParallelEnv` (the agents choose from outside), the campaign's
-model simulator (:func:`sims.campaign.episode.model_episode`, the :class:`ModelBackend`), a virtual
-trial's course (:func:`sims.trial.course.course_steps`) and an exploration session
+model simulator (:func:`sims.campaign.episode.model_episode`, the :class:`~sims.episode.backends.ModelBackend`), a
+virtual trial's course (:func:`sims.trial.course.course_steps`) and an exploration session
 (:mod:`sims.exploration.session`) all drive this one class, so that the block step, its seeds, the
 rests, the probe, the divergence policy, the start state and the reward rule are defined once.
 
 A session
 ---------
 :meth:`EpisodeStepper.reset` starts it. For an abstraction that rates the impairment from the
-unassisted probe (one with ``with_probe``: :class:`~sims.clinical.ClinicalAbstraction`) the physics
+unassisted probe (one with ``with_probe``: :class:`~sims.designs.clinical.ClinicalAbstraction`) the physics
 backend first runs the probe (:func:`low_layer.probe.run_probe`, seed
 :meth:`~sims.episode.seeds.SeedSource.probe_seed`) on the patient where the carried state left
 it, unless the driver gives its own (``probe=``); the blocks are then rated by
@@ -22,11 +22,11 @@ A step
 1. The block slot ``b`` gets its own seed, :meth:`~sims.episode.seeds.SeedSource.block_seed`
    (``b`` counts every slot, diverged ones included: a retry never reuses a seed).
 2. The backend simulates the slot from the current abstract state and the carried physical state:
-   :class:`PhysicsBackend`: a :func:`low_layer.run_block` block rated by the abstraction, or, when
-   ``a0`` is the supported rest (:data:`sims.episode.actions.REST`), a supported rest of the
-   block's duration (:func:`low_layer.probe.supported_rest`, seed ``slot_rest_seed(b)``) rated by
-   the abstraction's ``rate_rest``; :class:`ModelBackend`: the CaMDP's own factors (there the rest
-   is an action like any other).
+   :class:`~sims.episode.backends.PhysicsBackend`: a :func:`low_layer.run_block <low_layer.block.run_block>` block rated
+   by the abstraction, or, when ``a0`` is the supported rest (:data:`sims.episode.actions.REST`), a supported rest of
+   the block's duration (:func:`low_layer.probe.supported_rest`, seed ``slot_rest_seed(b)``) rated by
+   the abstraction's ``rate_rest``; :class:`~sims.episode.backends.ModelBackend`: the CaMDP's own factors (there the
+   rest is an action like any other).
 3. Divergence policy: a ``"diverged"`` slot is a simulation failure, not patient behaviour. It gives
    no transition row, leaves the abstract and the physical state as they were before it (the next
    slot starts from there, with its own seed) and counts as a failure; after more than
@@ -42,9 +42,10 @@ A step
 
 Drivers with their own policy, patient and seeds (a trial's course, an exploration session) use
 ``step(a0, a1, patient=params)`` (this slot and the following ones with ``params``, the carried
-physical state going on), ``step_jobs`` (the step as a generator of :class:`low_layer.BlockJob`, for
-:func:`low_layer.run_blocks`), ``reset(carry=, patient=, probe=, seeds=, state=)`` (a session that
-starts where the previous one left the patient, with the driver's
+physical state going on), ``step_jobs`` (the step as a generator of
+:class:`low_layer.BlockJob <low_layer.batch.runner.BlockJob>`, for
+:func:`low_layer.run_blocks <low_layer.batch.runner.run_blocks>`), ``reset(carry=, patient=, probe=, seeds=, state=)``
+(a session that starts where the previous one left the patient, with the driver's
 :class:`~sims.episode.seeds.SeedSource`) and ``set_carry``. A stepper on ``labels=`` instead of a
 spec (physics only) names its actions by the low layer's names; it combines rewards by the product
 rule and has no schedule. :func:`sims.episode.loop.drive` is the loop with callbacks.

@@ -1,10 +1,12 @@
 """Exploration design for estimating the clinical CaMDP, and the coverage report of what it visited.
 
-- :mod:`~sims.exploration.design`: :class:`ExplorationDesign` (sessions, blocks, rests, balanced
-  actions, warm-up), :func:`session_actions`, :data:`EXPLORATION_SEED`;
-- :mod:`~sims.exploration.session`: the sessions on the episode stepper and :func:`explore`, their table;
-- :mod:`~sims.exploration.coverage`: :func:`coverage_report`, visits per row of each factor and the
-  policy's decisions that rest on the prior alone;
+- :mod:`~sims.exploration.design`: :class:`~sims.exploration.design.ExplorationDesign` (sessions, blocks, rests,
+  balanced actions, warm-up), :func:`~sims.exploration.design.session_actions`,
+  :data:`~sims.exploration.design.EXPLORATION_SEED`;
+- :mod:`~sims.exploration.session`: the sessions on the episode stepper and :func:`~sims.exploration.session.explore`,
+  their table;
+- :mod:`~sims.exploration.coverage`: :func:`~sims.exploration.coverage.coverage_report`, visits per row of each factor
+  and the policy's decisions that rest on the prior alone;
 - :mod:`~sims.exploration.rerate`: :func:`rerate`, a table rated again with other thresholds.
 """
 

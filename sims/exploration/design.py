@@ -1,4 +1,4 @@
-"""What an exploration runs: :class:`ExplorationDesign`, its balanced action sequences and its seed.
+"""What an exploration runs: :class:`~.ExplorationDesign`, its balanced action sequences and its seed.
 
 A design is sessions like a trial's (``blocks`` blocks of ``block_duration`` s, a supported rest of
 ``rest_between_blocks`` s between blocks, :func:`low_layer.probe.supported_rest`), each on a patient
@@ -48,7 +48,7 @@ class ExplorationError(ValueError):
 
 @dataclass(frozen=True)
 class ExplorationDesign:
-    """What :func:`explore` runs (see the module docstring).
+    """What :func:`~sims.exploration.session.explore` runs (see the module docstring).
 
     Parameters
     ----------

@@ -17,15 +17,16 @@ __all__ = ["rerate"]
 def rerate(table: pd.DataFrame, abstraction: ClinicalAbstraction) -> pd.DataFrame:
     """The table's transitions rated again by ``abstraction`` from the stored block features (no simulation).
 
-    Uses the ``f_*`` feature columns, ``impairment`` and ``status`` of :func:`explore`'s rows; each
-    session's first state is :meth:`ClinicalAbstraction.initial_state` of its impairment (or the
-    rating of its last warm-up block, ``warm_*`` columns), every later state the previous row's next
+    Uses the ``f_*`` feature columns, ``impairment`` and ``status`` of :func:`~sims.exploration.session.explore`'s rows;
+    each session's first state is
+    :meth:`ClinicalAbstraction.initial_state <sims.designs.clinical.ClinicalAbstraction.initial_state>` of its
+    impairment (or the rating of its last warm-up block, ``warm_*`` columns), every later state the previous row's next
     state.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of :func:`explore`, ordered by ``(episode, block)``.
+        Rows of :func:`~sims.exploration.session.explore`, ordered by ``(episode, block)``.
     abstraction : ClinicalAbstraction
         Thresholds and rewards to apply (its ``impairment`` is ignored: each row has its own).
 

@@ -1,8 +1,8 @@
-"""Exploration sessions on the episode stepper, and :func:`explore`, the table of a design's sessions.
+"""Exploration sessions on the episode stepper, and :func:`~.session.explore`, the table of a design's sessions.
 
 A session of preset ``p``, patient ``k`` is an episode of :class:`~sims.episode.stepper.EpisodeStepper`
 on the design's actions (labels ``A0`` = its strategies, the supported rest among them;
-``A1`` = its controllers), rated by :class:`~sims.clinical.ClinicalAbstraction`: the stepper runs
+``A1`` = its controllers), rated by :class:`~sims.designs.clinical.ClinicalAbstraction`: the stepper runs
 the session's unassisted probe (which rates the impairment), the blocks, the supported rests in
 place of blocks and the supported rests between blocks; the driver here only picks the balanced
 actions (:func:`~sims.exploration.design.session_actions`) and reads the outcomes. The warm-up,

@@ -47,7 +47,7 @@ class NativeStderr:
     ----------
     sink : list of str, optional
         Where Rerun's captured lines (ANSI stripped, blank lines dropped) are appended when the
-        window closes; a new list by default (:attr:`lines`).
+        window closes; a new list by default (:class:`lines <sims.recording.native_log.NativeStderr>`).
 
     Notes
     -----
@@ -83,7 +83,7 @@ class NativeStderr:
         self._saved, self._tmp = saved, tmp
 
     def close(self) -> None:
-        """Give fd 2 back, keep Rerun's lines in :attr:`lines` and pass every other line on."""
+        """Give fd 2 back, keep Rerun's lines in :class:`lines <.NativeStderr>` and pass every other line on."""
         if self._saved is None or self._tmp is None:
             return
         _flush_python_stderr()

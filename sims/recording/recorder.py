@@ -16,8 +16,9 @@ entity                             content                                      
 ``/camdp/state``, ``/action``,     abstract state ``(s0, ss, s1)``, actions ``(a0, a1)``,              per block
 ``/reward``                        reward components ``(r0, rs, r1)`` (Scalars)
 ``/camdp/transitions``             the transition row (``AnyValues``: the 13 columns of                per block
-                                   :data:`high_layer.transitions.load.TRANSITION_COLUMNS`, labels,
-                                   status), read back by :func:`high_layer.load_transitions`
+                                   :data:`high_layer.transitions.load.TRANSITION_COLUMNS
+                                   <.TRANSITION_COLUMNS>`, labels, status), read back by
+                                   :func:`high_layer.load_transitions <.load.load_transitions>`
 ``/events``                        ``TextLog``: block summaries, policy switches, safety stops,        as they come
                                    divergences, episode end
 ``/meta``                          metadata (patient parameters, seed, versions) as a Markdown         static

@@ -14,7 +14,8 @@ For slot ``j`` of arm ``a``:
 2. **Calendar**: session ``s`` on day ``7 start_week + s 168 / (24 sessions_per_week)``, assessments on
    day ``7 week``, in time order (an assessment before a session on the same day). Between two events
    the recovery model advances (:func:`~low_layer.patient.recovery.dynamics.between_sessions`: retention,
-   non-use, spontaneous recovery, time since stroke) and fatigue recovers at rest (:func:`low_layer.rest`).
+   non-use, spontaneous recovery, time since stroke) and fatigue recovers at rest
+   (:func:`low_layer.rest <low_layer.block.rest>`).
 3. **Sessions**: before each, the unassisted probe if the policy observes it (``TrialPolicy.observes``),
    else the last assessment stands for it (a fixed therapy ignores it).
 4. **Assessments**: the probe, its error-free FM-UE and the FM-UE a rater records (the card's SEM).
@@ -217,5 +218,5 @@ def replication_steps(task: ReplicationTask) -> Generator[Any, Any, PatientCours
 
 
 def run_replication_course(task: ReplicationTask) -> PatientCourse:
-    """Run one patient on a worker (each block by :func:`low_layer.run_block`)."""
+    """Run one patient on a worker (each block by :func:`low_layer.run_block <low_layer.block.run_block>`)."""
     return run_jobs(replication_steps(task), run_block)

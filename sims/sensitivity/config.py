@@ -11,9 +11,9 @@ With a **protocol** (``--protocol FILE``, a replication protocol, :mod:`sims.rep
 the same contrast is asked on that trial's patients and calendar instead of the trial cohort's:
 every patient is screened to the protocol's inclusion (its baseline FM-UE range and time since
 stroke), and both policies run on one arm's schedule (its sessions, sessions per week, start week
-and practice per session: :attr:`SensitivityConfig.protocol_arm`, by default the first arm with
-therapy sessions); the answer is the change of the error-free FM-UE from baseline to the protocol's
-last assessment week.
+and practice per session: :class:`SensitivityConfig.protocol_arm <sims.sensitivity.config.SensitivityConfig>`, by
+default the first arm with therapy sessions); the answer is the change of the error-free FM-UE from baseline to the
+protocol's last assessment week.
 """
 
 from __future__ import annotations

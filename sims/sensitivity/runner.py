@@ -48,7 +48,7 @@ __all__ = ["SensitivityResult", "answers", "parse_policies", "run_sensitivity"]
 
 
 def parse_policies(config: SensitivityConfig) -> dict[str, TrialPolicy]:
-    """Policies A and B of ``config`` (a bad name is a :class:`SensitivityError` naming it)."""
+    """Policies A and B of ``config`` (a bad name is a :class:`~sims.sensitivity.config.SensitivityError` naming it)."""
     spec = load_camdp(default_spec_path())
     out = {}
     for name in config.policies:

@@ -83,7 +83,8 @@ class TrialConfig:
         h, > 0.
     spec : str or None
         CaMDP spec whose labels and abstraction the CaMDP, fixed and random policies use; ``None``
-        for the default design's (:data:`sims.designs.DEFAULT_DESIGN`, the clinical spec).
+        for the default design's (:data:`sims.designs.DEFAULT_DESIGN <sims.designs.table.DEFAULT_DESIGN>`, the clinical
+        spec).
     retries : int
         Extra attempts of a failed course.
     days_since_stroke : (float, float) or None

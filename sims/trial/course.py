@@ -18,14 +18,14 @@ A course, for patient ``k`` under policy ``p``:
 - ``blocks`` slots per session; before each slot but the first a **supported rest** of
   ``rest_between_blocks`` s (:func:`low_layer.probe.supported_rest`: the exo holds the arm, the
   patient relaxes, fatigue recovers by the 3CC-r closed form); in each slot the policy's action:
-  a block (:func:`low_layer.run_block`) or a supported rest of ``block_duration`` s;
+  a block (:func:`low_layer.run_block <low_layer.block.run_block>`) or a supported rest of ``block_duration`` s;
 - after each block, the practice dose (:func:`~low_layer.patient.recovery.dose.practice_from_block`,
   each block standing for ``session_practice / blocks`` s of the same practice), the recovery step
   (:func:`~low_layer.patient.recovery.dynamics.recovery_step`) and the next block's patient parameters
   (:func:`~low_layer.patient.recovery.dynamics.apply_recovery`); a diverged block (a simulation failure)
   gives no dose and the next block starts from the state before it, as in the episode;
 - at the end of every session the probe again (fatigue of the session carried in); then
-  ``hours_between_sessions`` h: fatigue recovers fully (:func:`low_layer.rest`, closed form),
+  ``hours_between_sessions`` h: fatigue recovers fully (:func:`low_layer.rest <low_layer.block.rest>`, closed form),
   retention, non-use, spontaneous recovery and the time since stroke advance
   (:func:`~low_layer.patient.recovery.dynamics.between_sessions`), and the patient
   arrives at the next session with the arm at rest at home (slacking effort and the controllers'
@@ -221,13 +221,13 @@ def _fatigue(state: Any) -> float:
 def run_course(task: CourseTask) -> CourseResult:
     """Run one course on a worker (see :func:`course_steps`).
 
-    Each block the course asks for is run by :func:`low_layer.run_block`.
+    Each block the course asks for is run by :func:`low_layer.run_block <low_layer.block.run_block>`.
     """
     return run_jobs(course_steps(task), run_block)
 
 
 def run_course_group(tasks: list[CourseTask]) -> CourseGroupResult:
-    """Run independent courses in lockstep: their pending blocks go to :func:`low_layer.run_blocks` together.
+    """Run independent courses in lockstep: their pending blocks go to :func:`~.run_blocks` together.
 
     A course's blocks are sequential, but courses (patients, policies) are independent: each round
     collects the next block of every course still running and runs them as one batch. Every course
@@ -265,7 +265,7 @@ def run_course_group(tasks: list[CourseTask]) -> CourseGroupResult:
 
 @dataclass(frozen=True)
 class CourseSeeds:
-    """The seeds of one session of a course, as the episode stepper asks for them (:class:`SeedSource`).
+    """The seeds of one session of a course, as the episode stepper asks for them (:class:`~.SeedSource`).
 
     Every seed is :func:`course_seed` of ``(index, session, slot, tag)``: block ``_BLOCK``, a rest
     in the slot ``_SLOT_REST``, the rest before the slot ``_REST``, the start probe ``_PROBE_START``.
@@ -345,7 +345,8 @@ def session_steps(
 ) -> Generator[Any, Any, SessionRun]:
     """One session of a course as a generator: the policy's slots, each block's dose and recovery step.
 
-    It yields each block as a :class:`low_layer.BlockJob`, is sent its result, and returns the
+    It yields each block as a :class:`low_layer.BlockJob <low_layer.batch.runner.BlockJob>`, is sent its result, and
+    returns the
     :class:`SessionRun`. ``probe`` is the session's start probe (the policy's view and the CaMDP's start
     state); ``state`` the low-level state the patient arrives with; ``timing`` gains the seconds
     spent in blocks, dose and recovery. Used by :func:`course_steps` and by the replication course
@@ -455,8 +456,8 @@ def course_steps(task: CourseTask) -> Generator[Any, Any, CourseResult]:
     """One course as a generator: it yields each block it needs, is sent the block's result, returns the course.
 
     Each session is an episode of :func:`course_stepper` (its probe, rests and seeds the course's):
-    each block is yielded as a :class:`low_layer.BlockJob` and answered with its
-    :class:`~low_layer.BlockResult` (:func:`run_course` with ``run_block``, :func:`run_course_group` with
+    each block is yielded as a :class:`low_layer.BlockJob <low_layer.batch.runner.BlockJob>` and answered with its
+    :class:`~low_layer.results.BlockResult` (:func:`run_course` with ``run_block``, :func:`run_course_group` with
     ``run_blocks``); the return value is the course (see the module docstring).
 
     Returns

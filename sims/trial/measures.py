@@ -38,7 +38,8 @@ from sims.trial.results import ProbeSummary
 
 __all__ = ["MEASURES", "PROBE_KINDS", "Measure", "MeasureError", "measure", "register_measure"]
 
-#: The probes a course can run: the planar arm's and the 3D arm's (:attr:`ProbeSummary.kind`).
+#: The probes a course can run: the planar arm's and the 3D arm's
+#: (:class:`ProbeSummary.kind <sims.trial.results.ProbeSummary>`).
 PROBE_KINDS: Final = ("planar", "3d")
 
 

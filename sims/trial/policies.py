@@ -2,8 +2,9 @@
 
 A policy sees an :class:`Observation` (what a therapist knows at that moment: the session's
 unassisted probe, the last block's kinematics, how tired the patient is, and the CaMDP's abstract
-state of the last block) and returns a :class:`Practice` (controller, strategy) or :data:`REST`
-(a supported rest in place of the block). Names, as on the command line (:func:`parse_policy`):
+state of the last block) and returns a :class:`~sims.episode.decisions.Practice` (controller, strategy) or
+:data:`~sims.episode.decisions.REST` (a supported rest in place of the block). Names, as on the command line
+(:func:`parse_policy`):
 
 =============================  ==========================================================================
 ``PATH.json``                  a CaMDP policy file (:func:`high_layer.policy_io.load_policy`), run as the

@@ -1,6 +1,6 @@
 """The trial's report: ``trial.json``, ``summary.md`` and the figures, from the course results.
 
-The **endpoint** is the trial's (:attr:`~sims.trial.config.TrialConfig.endpoint`, a name in
+The **endpoint** is the trial's (:class:`endpoint <sims.trial.config.TrialConfig>`, a name in
 :data:`sims.trial.endpoints.ENDPOINTS`); by default the change of the Fugl-Meyer-like probe proxy (0-66,
 :func:`low_layer.outcomes.probe_score.fugl_meyer_proxy`) from the baseline probe (start of session
 1) to the post-course probe (rested, one interval after the last session: the trial's

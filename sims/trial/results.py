@@ -10,7 +10,7 @@ and ``to_json`` writes the same keys, in the same order, as the course dicts of 
 so a result directory written before stays readable and resumable.
 
 A result read from a file is checked as it is built: a missing key or a value of the wrong kind is
-a :class:`ResultFormatError` naming the key's path (``sessions[1].probe_end.fm_proxy``).
+a :class:`~sims.errors.ResultFormatError` naming the key's path (``sessions[1].probe_end.fm_proxy``).
 """
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ class ProbeSummary:
 
     @classmethod
     def from_json(cls, data: Any, where: str = "probe") -> ProbeSummary:
-        """Inverse of :meth:`to_json`; a malformed ``data`` is a :class:`ResultFormatError` naming ``where``."""
+        """Inverse of :meth:`to_json`; a malformed ``data`` is a :class:`~.ResultFormatError` naming ``where``."""
         d = obj(data, where)
         items = obj(field(d, "fm_ue_items", where), at(where, "fm_ue_items"))
         planar = "subscores" in d
@@ -352,11 +352,11 @@ class SessionResult:
     days_since_stroke: float
 
     def start(self) -> ProbeSummary:
-        """:attr:`probe_start`; one that was not run is a :class:`~sims.errors.SimsError`."""
+        """:class:`probe_start <.SessionResult>`; one that was not run is a :class:`~sims.errors.SimsError`."""
         return self._probed(self.probe_start, "start")
 
     def end(self) -> ProbeSummary:
-        """:attr:`probe_end`; one that was not run is a :class:`~sims.errors.SimsError`."""
+        """:class:`probe_end <.SessionResult>`; one that was not run is a :class:`~sims.errors.SimsError`."""
         return self._probed(self.probe_end, "end")
 
     def probes(self) -> tuple[ProbeSummary, ProbeSummary]:
@@ -517,7 +517,7 @@ class CourseResult:
         return self.patient.split("#")[0]
 
     def with_endpoint(self, value: float) -> CourseResult:
-        """A copy with :attr:`endpoint` set."""
+        """A copy with :class:`endpoint <sims.trial.results.CourseResult>` set."""
         return replace(self, endpoint=float(value))
 
     def rested_fm_proxy(self) -> list[float]:
@@ -547,7 +547,7 @@ class CourseResult:
 
     @classmethod
     def from_json(cls, data: Any, where: str = "") -> CourseResult:
-        """Inverse of :meth:`to_json`; a malformed ``data`` is a :class:`ResultFormatError` naming the key."""
+        """Inverse of :meth:`to_json`; a malformed ``data`` is a :class:`~.ResultFormatError` naming the key."""
         d = obj(data, where)
         for name in _COURSE_KEYS:  # the first one missing, in the file's order
             field(d, name, where)

@@ -96,7 +96,7 @@ def trial_cohort(config: TrialConfig) -> list[tuple[Any, Any]]:
 
 
 def default_spec_path() -> Path:
-    """The spec of a trial without ``spec``: the default design's (:data:`sims.designs.DEFAULT_DESIGN`)."""
+    """The spec of a trial without ``spec``: the default design's (:data:`~.DEFAULT_DESIGN`)."""
     return DESIGNS[DEFAULT_DESIGN].spec_path
 
 

@@ -1,4 +1,4 @@
-"""One patient's recovery parameters (:class:`RecoveryParams`), drawn per patient from the parameter card.
+"""One patient's recovery parameters (:class:`~.RecoveryParams`), drawn per patient from the parameter card.
 
 Every field is an entry of the card's ``[recovery]`` section (``card.toml``, read by
 :mod:`.card`): its value or distribution, unit, source and origin are there, and
