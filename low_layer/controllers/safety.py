@@ -207,19 +207,29 @@ class Supervisor:
 
     def violation(self, obs: Observation, tau: Pair) -> SafetyEvent:
         """The first limit ``obs``/``tau`` violate, described (once :func:`within_limits` has failed)."""
+
+        def shown(x: float, spec: str) -> str:  # a wild value in a few digits, not hundreds
+            return format(x, spec) if abs(x) < 1e6 else f"{x:.3g}"
+
         q, dq, ti = obs.q, obs.dq, obs.tau_int
         lo, hi, imax, vmax = self._lo, self._hi, self._imax, self.limits.max_speed
         names = self._names
         for j in range(len(names)):
             if not lo[j] <= q[j] <= hi[j]:
                 return SafetyEvent(
-                    obs.t, "joint_range", f"exo {names[j]} at {q[j]:.3f} rad, outside [{lo[j]:.3f}, {hi[j]:.3f}]"
+                    obs.t,
+                    "joint_range",
+                    f"exo {names[j]} at {shown(q[j], '.3f')} rad, outside [{lo[j]:.3f}, {hi[j]:.3f}]",
                 )
             if not abs(dq[j]) <= vmax:
-                return SafetyEvent(obs.t, "velocity", f"exo {names[j]} at {dq[j]:.2f} rad/s exceeds {vmax} rad/s")
+                return SafetyEvent(
+                    obs.t, "velocity", f"exo {names[j]} at {shown(dq[j], '.2f')} rad/s exceeds {vmax} rad/s"
+                )
             if not abs(ti[j]) <= imax[j]:
                 return SafetyEvent(
-                    obs.t, "interaction", f"interaction torque {ti[j]:.1f} N m at {names[j]} exceeds {imax[j]} N m"
+                    obs.t,
+                    "interaction",
+                    f"interaction torque {shown(ti[j], '.1f')} N m at {names[j]} exceeds {imax[j]} N m",
                 )
         return SafetyEvent(obs.t, "bad_command", f"non-finite torque command {tau}")
 

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -110,6 +111,16 @@ def test_a_block_diverged_at_its_first_period_is_reported(arm: str) -> None:
     assert r.trace.q.shape == (0, n) and r.metrics.valid_duration == 0.0
     _finite_metrics(r)
     assert not np.asarray(r.final_state.qvel).any()
+
+
+def test_a_wild_state_is_reported_in_a_few_digits_without_numpy_warnings() -> None:
+    wild = LowLevelState(qpos=np.array([1e300, 0.5, 1e300, 0.5]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the metrics' overflow ends as 0, unwarned
+        r = run_block(duration=1.0, state=wild)
+    assert r.status == "diverged" and max(len(e.message) for e in r.events) < 120
+    assert "at 1e+300 rad" in r.events[0].message
+    _finite_metrics(r)
 
 
 def test_a_target_outside_the_arm_s_joint_ranges_is_refused_before_the_block() -> None:
