@@ -29,7 +29,7 @@ from .anthropometry import ModelParameterError
 from .controllers import ControllerParams, SafetyLimits, resolve_controller
 from .errors import is_number
 from .exercise import DEFAULT_EXERCISES, Exercise, JointExercise
-from .model import DEFAULT_ARM, arm_spec
+from .model import DEFAULT_ARM, ArmSpec, arm_spec
 from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
 from .patient.joints import PLANAR_ARM
@@ -38,7 +38,7 @@ from .rates import CONTROL_DT, MAX_DURATION, PATIENT_DT
 from .results import BlockError, BlockResult, LowLevelState
 from .stepping import setup_block, simulate
 
-__all__ = ["check_block_args", "rest", "run_block"]
+__all__ = ["check_block_args", "resolve_exercise", "rest", "run_block"]
 
 
 def check_block_args(
@@ -75,17 +75,29 @@ def check_block_args(
         spec = arm_spec(arm)  # type: ignore[arg-type]
     except ModelParameterError as exc:
         raise BlockError(str(exc)) from None
-    exercise = DEFAULT_EXERCISES[spec.name] if exercise is None and spec.name in DEFAULT_EXERCISES else exercise
-    if exercise is None:
-        raise BlockError(f"exercise: arm {spec.name!r} has no default exercise; give a JointExercise")
-    if not isinstance(exercise, Exercise | JointExercise):
-        raise BlockError(f"exercise: expected Exercise, JointExercise or None, got {type(exercise).__name__}")
-    n_ex = 2 if isinstance(exercise, Exercise) else exercise.n_joints
+    exercise, n_ex = resolve_exercise(exercise, spec)
     if n_ex != spec.n_joints:
         raise BlockError(f"exercise: {exercise.name!r} has {n_ex} joints, arm {spec.name!r} has {spec.n_joints}")
     if safety is not None and not isinstance(safety, SafetyLimits):
         raise BlockError(f"safety: expected SafetyLimits or None, got {type(safety).__name__}")
     return str(controller), strat, params, exercise
+
+
+def resolve_exercise(exercise: object, spec: ArmSpec) -> tuple[Exercise | JointExercise, int]:
+    """The exercise a block of arm ``spec`` runs (its default for None) and the exercise's joint count.
+
+    Raises
+    ------
+    BlockError
+        For None on an arm without a default exercise, or what is not an exercise.
+    """
+    if exercise is None:
+        if spec.name not in DEFAULT_EXERCISES:
+            raise BlockError(f"exercise: arm {spec.name!r} has no default exercise; give a JointExercise")
+        exercise = DEFAULT_EXERCISES[spec.name]
+    if not isinstance(exercise, Exercise | JointExercise):
+        raise BlockError(f"exercise: expected Exercise, JointExercise or None, got {type(exercise).__name__}")
+    return exercise, 2 if isinstance(exercise, Exercise) else exercise.n_joints
 
 
 def rest(

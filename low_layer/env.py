@@ -16,8 +16,9 @@ from numpy.typing import NDArray
 
 from .anthropometry import ModelParameterError
 from .arm import MAX_SPEED, ArmExo
+from .block import resolve_exercise
 from .errors import is_number
-from .exercise import DEFAULT_EXERCISES, Exercise, JointExercise
+from .exercise import Exercise, JointExercise
 from .model import DEFAULT_ARM, arm_spec
 from .patient import Patient, PatientParams, Strategy
 from .patient.generator import resolve_patient, resolve_strategy
@@ -124,12 +125,7 @@ class ArmExoEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
             spec = arm_spec(arm)
         except ModelParameterError as exc:
             raise BlockError(str(exc)) from None
-        if exercise is None and spec.name not in DEFAULT_EXERCISES:
-            raise BlockError(f"exercise: arm {spec.name!r} has no default exercise; give a JointExercise")
-        self.exercise = DEFAULT_EXERCISES[spec.name] if exercise is None else exercise
-        if not isinstance(self.exercise, Exercise | JointExercise):
-            raise BlockError(f"exercise: expected Exercise, JointExercise or None, got {type(self.exercise).__name__}")
-        n_ex = 2 if isinstance(self.exercise, Exercise) else self.exercise.n_joints
+        self.exercise, n_ex = resolve_exercise(exercise, spec)
         if n_ex != spec.n_joints:
             raise BlockError(f"exercise: expected an exercise of arm {spec.name!r}'s {spec.n_joints} joints")
         self.episode_duration = float(episode_duration)

@@ -32,6 +32,7 @@ def _finite(x: float | np.floating) -> float:
     return v if math.isfinite(v) else 0.0
 
 
+@np.errstate(over="ignore", invalid="ignore")  # a wild trace's overflow ends as 0 (_finite), unwarned
 def block_metrics(
     trace: BlockTrace, *, fatigue: float, assistance: float, effort_level: float, valid_duration: float
 ) -> BlockMetrics:
@@ -55,13 +56,6 @@ def block_metrics(
     BlockMetrics
         All finite.
     """
-    with np.errstate(over="ignore", invalid="ignore"):  # a wild trace's overflow ends as 0 below, unwarned
-        return _metrics(trace, fatigue, assistance, effort_level, valid_duration)
-
-
-def _metrics(
-    trace: BlockTrace, fatigue: float, assistance: float, effort_level: float, valid_duration: float
-) -> BlockMetrics:
     q, dq, q_ref = trace.q, trace.dq, trace.q_ref
     tau_v, tau_r, tau_e, tau_i = trace.tau_voluntary, trace.tau_reflex, trace.tau_exo, trace.tau_interaction
     rom = np.ptp(q, axis=0) if q.shape[0] else np.zeros(q.shape[1])
